@@ -1,0 +1,1 @@
+//! Multi-contact planning for humanoids.
