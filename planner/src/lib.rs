@@ -1,1 +1,12 @@
-//! Multi-contact planning for humanoids.
+//! Multi-contact planning for humanoids with fixed and sliding contacts.
+//!
+//! The balance core ([`balance`]) is the Chebyshev QP of Samadi et al., "Humanoid Control Under
+//! Interchangeable Fixed and Sliding Unilateral Contacts", RA-L 2021, doi:10.1109/LRA.2021.3066965.
+
+pub mod balance;
+pub mod contact;
+pub mod error;
+pub mod qp;
+pub mod stance;
+
+pub use error::{Error, InvalidValue};

@@ -1,0 +1,18 @@
+//! Static balance with the largest margin: the Chebyshev QP of Samadi 2021, §III.
+//!
+//! [`ChebyshevQp`] turns a [`crate::stance::Stance`] into one small QP over the CoM, every
+//! contact's wrench and the Chebyshev radius `r`, solves it with any [`crate::qp::QpSolver`],
+//! and reads back a [`BalanceResult`].
+
+mod chebyshev;
+mod result;
+mod settings;
+
+pub use chebyshev::{ChebyshevQp, VariableLayout};
+pub use result::{
+    BalanceResult, BalanceSolution, BalanceStatus, ContactWrench, Limiter, LimitingConstraint,
+};
+pub use settings::ChebyshevSettings;
+
+#[cfg(test)]
+mod tests;

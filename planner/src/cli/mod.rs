@@ -1,0 +1,66 @@
+//! Command-line interface of the planner: argument parsing and one module per command.
+
+mod balance;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+/// Multi-contact planning for humanoids with fixed and sliding contacts.
+#[derive(Debug, Parser)]
+#[command(name = "planner", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Solve the Chebyshev QP of one stance: CoM, contact wrenches and balance margin.
+    ///
+    /// Exit 0: feasible with r > 0; 1: infeasible or r ≤ 0; 2: bad input; 3: solver failure.
+    Balance {
+        /// Stance file (JSON; format in README.md).
+        stance: PathBuf,
+        /// Print the result as JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// QP backend.
+        #[arg(long, value_enum, default_value_t = SolverChoice::ActiveSet)]
+        solver: SolverChoice,
+    },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SolverChoice {
+    /// Our Goldfarb–Idnani dual active-set solver (fast, for the control loop and the search).
+    ActiveSet,
+    /// Clarabel's interior-point solver (robust, slower).
+    Clarabel,
+}
+
+/// How a command ended, mapped to the process exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    Feasible = 0,
+    Infeasible = 1,
+    BadInput = 2,
+    SolverFailure = 3,
+}
+
+impl From<Outcome> for ExitCode {
+    fn from(o: Outcome) -> Self {
+        ExitCode::from(o as u8)
+    }
+}
+
+pub fn run(cli: Cli) -> Result<Outcome, planner::Error> {
+    match cli.command {
+        Command::Balance {
+            stance,
+            json,
+            solver,
+        } => balance::run(&stance, json, solver),
+    }
+}

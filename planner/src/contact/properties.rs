@@ -1,0 +1,138 @@
+//! Validated physical properties of a contact: friction coefficient, patch size, normal-force bounds.
+
+use crate::error::{finite, InvalidValue};
+
+/// Coulomb friction coefficient μ ≥ 0 (dimensionless). Used both as the static coefficient of
+/// fixed contacts and the dynamic coefficient of sliding ones.
+#[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
+pub struct FrictionCoefficient(f64);
+
+impl FrictionCoefficient {
+    pub fn new(mu: f64) -> Result<Self, InvalidValue> {
+        let mu = finite("", mu)?;
+        if mu < 0.0 {
+            return Err(InvalidValue::new(
+                "",
+                format!("friction coefficient must be ≥ 0, got {mu}"),
+            ));
+        }
+        Ok(Self(mu))
+    }
+
+    pub fn get(self) -> f64 {
+        self.0
+    }
+}
+
+/// Half-extents of the rectangular contact patch along the surface frame's x and y axes, in m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RectangleHalfExtents {
+    x_m: f64,
+    y_m: f64,
+}
+
+impl RectangleHalfExtents {
+    pub fn new(x_m: f64, y_m: f64) -> Result<Self, InvalidValue> {
+        for (name, v) in [("[0]", x_m), ("[1]", y_m)] {
+            finite(name, v)?;
+            if v <= 0.0 {
+                return Err(InvalidValue::new(
+                    name,
+                    format!("half-extent must be > 0 m, got {v}"),
+                ));
+            }
+        }
+        Ok(Self { x_m, y_m })
+    }
+
+    /// Half-length along the surface x axis (Caron 2015's X), m.
+    pub fn x_m(self) -> f64 {
+        self.x_m
+    }
+
+    /// Half-width along the surface y axis (Caron 2015's Y), m.
+    pub fn y_m(self) -> f64 {
+        self.y_m
+    }
+}
+
+/// Bounds on the normal force of a contact, in N: `min_n ≤ f_z ≤ max_n`, with `0 ≤ min_n < max_n`.
+/// `max_n = None` leaves the force unbounded above.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormalForceBounds {
+    min_n: f64,
+    max_n: Option<f64>,
+}
+
+impl NormalForceBounds {
+    pub fn new(min_n: f64, max_n: Option<f64>) -> Result<Self, InvalidValue> {
+        finite("min", min_n)?;
+        if min_n < 0.0 {
+            return Err(InvalidValue::new(
+                "min",
+                format!("a unilateral contact cannot pull: min must be ≥ 0 N, got {min_n}"),
+            ));
+        }
+        if let Some(max_n) = max_n {
+            finite("max", max_n)?;
+            if max_n <= min_n {
+                return Err(InvalidValue::new(
+                    "max",
+                    format!("must be greater than min ({min_n} N), got {max_n} N"),
+                ));
+            }
+        }
+        Ok(Self { min_n, max_n })
+    }
+
+    /// No bound but unilaterality: `0 ≤ f_z`.
+    pub fn unilateral() -> Self {
+        Self {
+            min_n: 0.0,
+            max_n: None,
+        }
+    }
+
+    pub fn min_n(self) -> f64 {
+        self.min_n
+    }
+
+    pub fn max_n(self) -> Option<f64> {
+        self.max_n
+    }
+
+    pub fn contains(self, f_n: f64) -> bool {
+        f_n >= self.min_n && self.max_n.is_none_or(|m| f_n <= m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_bad_values() {
+        assert!(FrictionCoefficient::new(-0.1).is_err());
+        assert!(FrictionCoefficient::new(f64::NAN).is_err());
+        assert_eq!(FrictionCoefficient::new(0.0).map(|m| m.get()), Ok(0.0));
+        assert!(RectangleHalfExtents::new(0.0, 0.1).is_err());
+        assert!(RectangleHalfExtents::new(0.1, -0.1).is_err());
+        assert!(RectangleHalfExtents::new(f64::INFINITY, 0.1).is_err());
+        assert!(NormalForceBounds::new(-1.0, None).is_err());
+        assert!(NormalForceBounds::new(10.0, Some(5.0)).is_err());
+        let b = NormalForceBounds::new(1.0, Some(5.0)).unwrap();
+        assert!(b.contains(1.0) && b.contains(5.0) && !b.contains(5.5) && !b.contains(0.5));
+    }
+
+    #[test]
+    fn error_names_the_field() {
+        let e = RectangleHalfExtents::new(0.1, 0.0)
+            .unwrap_err()
+            .within("half_extents_m");
+        assert_eq!(e.field, "half_extents_m[1]");
+        let e = NormalForceBounds::new(3.0, Some(1.0))
+            .unwrap_err()
+            .within("normal_force_n");
+        assert_eq!(e.field, "normal_force_n.max");
+    }
+}

@@ -1,0 +1,205 @@
+//! The validated stance type the balance core consumes.
+
+use nalgebra::{Point3, Vector3};
+
+use crate::contact::Contact;
+use crate::error::{finite, InvalidValue};
+
+/// Standard gravity, m/s².
+pub const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
+
+/// What the Chebyshev QP may do with the centre of mass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ComConstraint {
+    /// Free, pulled towards `target_world` by the cost (the paper's use). Its height has no
+    /// effect on static balance (it drops out of eq. 1–2 under vertical gravity), so the
+    /// solution keeps the target's height.
+    Free { target_world: Point3<f64> },
+    /// Held in the axis-aligned box `[min_world, max_world]`, pulled towards `target_world`.
+    /// The box is a hard constraint without Chebyshev margin (its rows are in metres, the
+    /// wrench rows are not).
+    Box {
+        min_world: Point3<f64>,
+        max_world: Point3<f64>,
+        target_world: Point3<f64>,
+    },
+    /// Fixed at `position_world`: the QP then answers "can this CoM be balanced, with which margin?".
+    Fixed { position_world: Point3<f64> },
+}
+
+impl ComConstraint {
+    /// The position the cost pulls the CoM towards.
+    pub fn target_world(&self) -> Point3<f64> {
+        match *self {
+            ComConstraint::Free { target_world } | ComConstraint::Box { target_world, .. } => {
+                target_world
+            }
+            ComConstraint::Fixed { position_world } => position_world,
+        }
+    }
+
+    fn validate(&self) -> Result<(), InvalidValue> {
+        let check = |name: &str, p: &Point3<f64>| -> Result<(), InvalidValue> {
+            for (axis, v) in p.iter().enumerate() {
+                finite(&format!("{name}[{axis}]"), *v)?;
+            }
+            Ok(())
+        };
+        match self {
+            ComConstraint::Free { target_world } => check("free.target_world_m", target_world),
+            ComConstraint::Fixed { position_world } => {
+                check("fixed.position_world_m", position_world)
+            }
+            ComConstraint::Box {
+                min_world,
+                max_world,
+                target_world,
+            } => {
+                check("box.min_world_m", min_world)?;
+                check("box.max_world_m", max_world)?;
+                check("box.target_world_m", target_world)?;
+                for axis in 0..3 {
+                    if min_world[axis] > max_world[axis] {
+                        return Err(InvalidValue::new(
+                            format!("box.max_world_m[{axis}]"),
+                            format!(
+                                "the box is empty: max {} m < min {} m",
+                                max_world[axis], min_world[axis]
+                            ),
+                        ));
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// A robot's stance: its contacts and its CoM constraint. Built only through [`Stance::new`],
+/// which rejects invalid values, so the balance core never sees them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stance {
+    mass_kg: f64,
+    gravity_world_mps2: Vector3<f64>,
+    contacts: Vec<Contact>,
+    com: ComConstraint,
+}
+
+impl Stance {
+    pub fn new(
+        mass_kg: f64,
+        gravity_world_mps2: Vector3<f64>,
+        contacts: Vec<Contact>,
+        com: ComConstraint,
+    ) -> Result<Self, InvalidValue> {
+        finite("mass_kg", mass_kg)?;
+        if mass_kg <= 0.0 {
+            return Err(InvalidValue::new(
+                "mass_kg",
+                format!("must be > 0 kg, got {mass_kg}"),
+            ));
+        }
+        for (axis, v) in gravity_world_mps2.iter().enumerate() {
+            finite(&format!("gravity_world_mps2[{axis}]"), *v)?;
+        }
+        if gravity_world_mps2.norm() < 1e-6 {
+            return Err(InvalidValue::new(
+                "gravity_world_mps2",
+                "must not be zero: static balance is defined against gravity",
+            ));
+        }
+        for (i, contact) in contacts.iter().enumerate() {
+            contact
+                .validate()
+                .map_err(|e| e.within(&format!("contacts[{i}]")))?;
+            for (j, other) in contacts[..i].iter().enumerate() {
+                if other.name == contact.name {
+                    return Err(InvalidValue::new(
+                        format!("contacts[{i}].name"),
+                        format!("`{}` is already the name of contacts[{j}]", contact.name),
+                    ));
+                }
+                if other.limb == contact.limb {
+                    return Err(InvalidValue::new(
+                        format!("contacts[{i}].limb"),
+                        format!(
+                            "limb `{}` already makes contacts[{j}] (`{}`): a limb has at most one contact",
+                            contact.limb, other.name
+                        ),
+                    ));
+                }
+            }
+        }
+        com.validate().map_err(|e| e.within("com"))?;
+        Ok(Self {
+            mass_kg,
+            gravity_world_mps2,
+            contacts,
+            com,
+        })
+    }
+
+    /// A stance under standard gravity along −z.
+    pub fn with_standard_gravity(
+        mass_kg: f64,
+        contacts: Vec<Contact>,
+        com: ComConstraint,
+    ) -> Result<Self, InvalidValue> {
+        Self::new(
+            mass_kg,
+            Vector3::new(0.0, 0.0, -STANDARD_GRAVITY_MPS2),
+            contacts,
+            com,
+        )
+    }
+
+    pub fn mass_kg(&self) -> f64 {
+        self.mass_kg
+    }
+
+    pub fn gravity_world_mps2(&self) -> Vector3<f64> {
+        self.gravity_world_mps2
+    }
+
+    /// The robot's weight `m ‖g‖`, N.
+    pub fn weight_n(&self) -> f64 {
+        self.mass_kg * self.gravity_world_mps2.norm()
+    }
+
+    pub fn contacts(&self) -> &[Contact] {
+        &self.contacts
+    }
+
+    pub fn com(&self) -> &ComConstraint {
+        &self.com
+    }
+
+    /// The same stance with a different CoM constraint.
+    pub fn with_com(&self, com: ComConstraint) -> Result<Self, InvalidValue> {
+        com.validate().map_err(|e| e.within("com"))?;
+        Ok(Self {
+            com,
+            ..self.clone()
+        })
+    }
+
+    /// The same stance without the contact named `name` (a removed contact), if present.
+    pub fn without_contact(&self, name: &str) -> Self {
+        let mut out = self.clone();
+        out.contacts.retain(|c| c.name != name);
+        out
+    }
+
+    /// Mutable access to one contact, for perturbation; the result is re-validated.
+    pub fn map_contact(
+        &self,
+        name: &str,
+        f: impl FnOnce(&mut Contact),
+    ) -> Result<Self, InvalidValue> {
+        let mut contacts = self.contacts.clone();
+        if let Some(c) = contacts.iter_mut().find(|c| c.name == name) {
+            f(c);
+        }
+        Self::new(self.mass_kg, self.gravity_world_mps2, contacts, self.com)
+    }
+}
