@@ -1,1 +1,2 @@
 //! Multi-contact planning for humanoids.
+pub mod robot;

@@ -1,0 +1,32 @@
+//! Robot model from URDF plus description file, and the rigid-body algorithms on it (Model/Data split).
+//!
+//! Read [`model`] for the tree and frame conventions, [`configuration`] for the layout of `q` and `v`,
+//! [`jacobian`] for the Jacobian layout and [`description`] for the contact-surface convention.
+
+pub mod com;
+pub mod configuration;
+pub mod crba;
+pub mod data;
+pub mod description;
+pub mod error;
+pub mod fk;
+pub mod jacobian;
+pub mod loader;
+pub mod model;
+pub mod rnea;
+pub mod spatial;
+
+#[cfg(test)]
+pub(crate) mod test_util;
+
+pub use com::{center_of_mass, com_jacobian};
+pub use configuration::{integrate, integrate_into, neutral};
+pub use crba::crba;
+pub use data::RobotData;
+pub use description::{load_robot, LoadedRobot, RobotDescription};
+pub use error::RobotError;
+pub use fk::forward_kinematics;
+pub use jacobian::{frame_jacobian, point_jacobian};
+pub use loader::{load_urdf_file, load_urdf_str, BaseType, LoadOptions, LoadWarning, LoadedModel};
+pub use model::{FrameId, JointType, RobotModel};
+pub use rnea::rnea;
