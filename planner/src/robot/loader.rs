@@ -722,6 +722,24 @@ mod tests {
         assert!((sole.translation.z - lo).abs() < 1e-12);
     }
 
+    /// Truncated and corrupted copies of the shipped URDF: an error or a model, never a panic.
+    #[test]
+    fn mangled_urdfs_never_panic() {
+        let text = std::fs::read_to_string(hrp4_urdf()).expect("shipped URDF");
+        let mut rng = crate::robot::test_util::Rng::new(7);
+        for _ in 0..40 {
+            let cut = (rng.next_u64() as usize) % text.len();
+            let truncated: String = text.chars().take(cut).collect();
+            let _ = load(&truncated);
+            // Replace a number or a name by garbage.
+            let at = (rng.next_u64() as usize) % text.len();
+            let mut mangled: String = text.chars().take(at).collect();
+            mangled.push_str(["nan", "-1e400", "x", "\"", "0 0 0", "<", "/>"][at % 7]);
+            mangled.extend(text.chars().skip(at + 3));
+            let _ = load(&mangled);
+        }
+    }
+
     #[test]
     fn broken_xml_is_a_syntax_error() {
         let e = load(r#"<robot name="t"><link name="a"></robot>"#).unwrap_err();
