@@ -7,7 +7,7 @@
 //!   children in the order of the URDF's joints). Mimic joints have no coordinate.
 //! - `v = [v_lin (3), ω (3), joints]`: `v_lin` the velocity of the root's origin and `ω` the root's angular
 //!   velocity, **both expressed in the root (base) frame** (Pinocchio's convention, and the root joint's
-//!   motion subspace is the identity, Featherstone 2008, §4.4), then the joint rates.
+//!   motion subspace is the identity), then the joint rates.
 //!   The world-frame velocity of the root origin is `R_world_base · v_lin`.
 //!
 //! With a fixed base, `q` and `v` hold the joint coordinates only.

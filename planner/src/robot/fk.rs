@@ -1,4 +1,4 @@
-//! Forward kinematics: the world pose of every body and frame (Featherstone 2008, §4.1, eq. 4.5 order).
+//! Forward kinematics: the world pose of every body and frame (Featherstone 2008, ch. 4: parents first).
 
 use nalgebra::{DVector, Isometry3, Translation3, Unit, UnitQuaternion};
 

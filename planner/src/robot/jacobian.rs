@@ -3,7 +3,7 @@
 //! `J` maps `v` (see [`crate::robot::configuration`]) to `[ẋ; ω]`: rows 0..3 the velocity of the point
 //! (m/s) and rows 3..6 the angular velocity of the body (rad/s), both expressed in world axes
 //! (Pinocchio's `LOCAL_WORLD_ALIGNED`). Column of a revolute joint with world axis `a` through `p`:
-//! `[a × (x − p); a]` (Featherstone 2008, §4.1, eq. 4.6 written at the point `x`).
+//! `[a × (x − p); a]`; of a prismatic joint, `[a; 0]`.
 
 use nalgebra::{Matrix6xX, Vector3};
 

@@ -1,7 +1,7 @@
 //! The immutable robot model: a tree of rigid bodies with their joints, inertias, frames and collision shapes.
 //!
 //! Definitions used throughout `robot/`:
-//! - Bodies are numbered so that a parent comes before its children (Featherstone 2008, §4.1.2: λ(i) < i).
+//! - Bodies are numbered so that a parent comes before its children (Featherstone 2008, ch. 4: λ(i) < i).
 //!   Body 0 is the root (the URDF root link, e.g. the pelvis `body`).
 //! - Each body's frame is its joint's child frame: `pose_parent_body = pose_parent_joint · joint_motion(q)`.
 //!   A URDF joint frame is the child link frame, so a body's frame is its URDF link frame.
@@ -325,7 +325,7 @@ impl RobotModel {
 }
 
 impl Joint {
-    /// Motion subspace column `k` in the body frame (Featherstone 2008, §3.5, Table 4.1), for the
+    /// Motion subspace column `k` in the body frame (Featherstone 2008, ch. 4, joint models), for the
     /// coordinate order of [`crate::robot::configuration`]: a floating joint's columns are the
     /// linear velocity (k = 0..3) then the angular velocity (k = 3..6), both in the body frame.
     #[inline]

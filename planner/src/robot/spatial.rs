@@ -4,21 +4,21 @@
 //! - A motion vector is `[ω; v]` (angular first, Featherstone's order), with `v` the velocity of the point at
 //!   the frame origin; a force vector is `[n; f]` with `n` the moment about the frame origin.
 //! - A placement `pose_a_b: Isometry3` is the pose of frame `b` in frame `a` (rotation `R`, origin `p`).
-//!   `motion_to_parent` maps a vector expressed in `b` to `a` (Featherstone's `aX_b`, eq. 2.24),
-//!   `motion_to_child` the inverse, `force_to_parent` is `aX_b^*` (eq. 2.25).
+//!   `motion_to_parent` maps a vector expressed in `b` to `a` (Featherstone's `aX_b`),
+//!   `motion_to_child` the inverse, `force_to_parent` is `aX_b^*`.
 //!
 //! Vectors are kept as pairs of `Vector3` and transforms as rotation matrices, so that nothing allocates.
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
-/// A spatial motion vector `[ω; v]` (Featherstone 2008, §2.2).
+/// A spatial motion vector `[ω; v]` (Featherstone 2008, ch. 2).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Motion {
     pub angular: Vector3<f64>,
     pub linear: Vector3<f64>,
 }
 
-/// A spatial force vector `[n; f]` (Featherstone 2008, §2.3).
+/// A spatial force vector `[n; f]` (Featherstone 2008, ch. 2).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Force {
     pub angular: Vector3<f64>,
@@ -43,7 +43,7 @@ impl Motion {
         Motion::new(self.angular + o.angular, self.linear + o.linear)
     }
 
-    /// `self ×m other`, the motion cross product (Featherstone 2008, eq. 2.31).
+    /// `self ×m other`, the motion cross product (Featherstone 2008, ch. 2).
     pub fn cross_motion(&self, o: &Motion) -> Motion {
         Motion::new(
             self.angular.cross(&o.angular),
@@ -51,7 +51,7 @@ impl Motion {
         )
     }
 
-    /// `self ×f force`, the force cross product (Featherstone 2008, eq. 2.32).
+    /// `self ×f force`, the force cross product (Featherstone 2008, ch. 2).
     pub fn cross_force(&self, f: &Force) -> Force {
         Force {
             angular: self.angular.cross(&f.angular) + self.linear.cross(&f.linear),
@@ -111,7 +111,7 @@ pub fn force_to_parent(rot_a_b: &Matrix3<f64>, pos_a_b: &Vector3<f64>, f: &Force
     }
 }
 
-/// A rigid body's spatial inertia about a frame's origin (Featherstone 2008, §2.13), kept as
+/// A rigid body's spatial inertia about a frame's origin (Featherstone 2008, ch. 2), kept as
 /// mass `m`, first moment `h = m c` and rotational inertia `i_origin` about the origin, all additive.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Inertia {
@@ -161,7 +161,7 @@ impl Inertia {
     }
 
     /// The same inertia expressed in frame `a`, given the placement of this frame (`b`) in `a`
-    /// (Featherstone 2008, eq. 2.66, written without dividing by the mass so that massless bodies pass).
+    /// (written without dividing by the mass so that massless bodies pass).
     pub fn to_parent(&self, rot_a_b: &Matrix3<f64>, pos_a_b: &Vector3<f64>) -> Inertia {
         let h = rot_a_b * self.first_moment;
         let p = pos_a_b;
@@ -176,7 +176,7 @@ impl Inertia {
         }
     }
 
-    /// Momentum `I v` of a body moving with spatial velocity `v` (Featherstone 2008, eq. 2.63).
+    /// Momentum `I v` of a body moving with spatial velocity `v` (Featherstone 2008, ch. 2).
     #[inline]
     pub fn mul_motion(&self, v: &Motion) -> Force {
         let linear = v.linear * self.mass_kg + v.angular.cross(&self.first_moment);
