@@ -2,11 +2,13 @@
 //!
 //! The balance core ([`balance`]) is the Chebyshev QP of Samadi et al., "Humanoid Control Under
 //! Interchangeable Fixed and Sliding Unilateral Contacts", RA-L 2021, doi:10.1109/LRA.2021.3066965.
+//! The robot model and its rigid-body algorithms live in [`robot`].
 
 pub mod balance;
 pub mod contact;
 pub mod error;
 pub mod qp;
+pub mod robot;
 pub mod stance;
 
 pub use error::{Error, InvalidValue};
