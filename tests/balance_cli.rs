@@ -89,9 +89,12 @@ fn bad_file(name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
     path
 }
 
+/// A named edit of the paper-cowiping file.
+type Edit = Box<dyn Fn(&str) -> String>;
+
 #[test]
 fn bad_stance_files_exit_2_naming_file_field_and_problem() {
-    let cases: Vec<(&str, Box<dyn Fn(&str) -> String>, &[&str])> = vec![
+    let cases: Vec<(&str, Edit, &[&str])> = vec![
         (
             "missing-field",
             Box::new(|t: &str| t.replacen("\"friction\": 0.5,", "", 1)),

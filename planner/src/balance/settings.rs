@@ -39,7 +39,7 @@ impl Default for ChebyshevSettings {
         Self {
             torque_length_m: 0.1,
             com_weight: 1.0,
-            wrench_weight: 3e-2,
+            wrench_weight: 1e-2,
             radius_weight: 1.0,
             radius_regularization: 1e-3,
             radius_tolerance: 1e-7,

@@ -29,25 +29,38 @@
 //!   of [`QpSolution`]: `P x + q + A_eqᵀ y_eq + A_inᵀ y_in = 0`, `y_in ≥ 0`.
 //! - Equalities go in first and are never dropped; their multipliers have any sign. They are
 //!   entered into the factorisation directly and `x` is then the closed-form minimiser on their
-//!   affine set, `x = x₀ − J₁ R⁻ᵀ (N ᵀx₀ − b)`, `u = R⁻¹ R⁻ᵀ (Nᵀx₀ − b)` (the same point the
-//!   paper's full steps reach one constraint at a time). A linearly dependent equality is
-//!   skipped when it is consistent and reported [`QpStatus::Infeasible`] when it is not.
-//! - Step 1 chooses the inequality with the largest *normalised* violation `s_i / ‖a_i‖₂`
-//!   (the distance of `x` from its hyperplane), which is cheap with sparse rows (one pass over
-//!   their non-zeros) and insensitive to the scaling of the rows.
-//! - Constraint values and `d = Jᵀ a` use the sparse row directly.
-//! - After the last step, `x` and the multipliers are recomputed in closed form from the final
-//!   factorisation (removing the drift of the incremental updates).
-//! - Warm start: the guessed set, with the equalities, is first tried as it is: the equality
-//!   constrained problem is solved through the Schur complement `A_W P⁻¹ A_Wᵀ u = A_W x₀ − b_W`
-//!   (a small bordered Cholesky factorisation, cheap with a diagonal `P` and sparse rows), and
-//!   the result is accepted when it passes a full KKT check (every row feasible within the
-//!   feasibility tolerance, the guessed rows tight, their multipliers `≥ −tol`). A convex QP's
-//!   KKT point is its optimum, so this certifies the answer. Otherwise the G-I solve is
-//!   *seeded* with the guess: the guessed rows are entered into the factorisation like
-//!   equalities, guessed rows with negative multipliers are dropped one at a time (most negative
-//!   first, `x` recomputed in closed form each time), which yields a valid S-pair, and the
-//!   ordinary G-I iterations continue from there. A wrong guess costs time, never correctness.
+//!   affine set, `x = x₀ − J₁ R⁻ᵀ (Nᵀx₀ − b)`, `u = R⁻¹ R⁻ᵀ (Nᵀx₀ − b)` (the point the paper's
+//!   full steps reach one constraint at a time). A linearly dependent equality is skipped when
+//!   it is consistent and reported [`QpStatus::Infeasible`] when it is not.
+//! - Step 1, "multiple pricing": a full scan ranks the violated inequalities by *normalised*
+//!   violation `s_i / ‖a_i‖₂` (the distance of `x` from the hyperplane, insensitive to row
+//!   scaling) and keeps the 8 most violated; the next iterations take the most violated of
+//!   those that still are, and only when none is left does a new full scan run. Optimality is
+//!   declared only by a full scan that finds no violated row. (The strict "most violated"
+//!   rule costs a full scan per iteration for no fewer iterations on the Chebyshev QP.)
+//! - Constraint values and `d = Jᵀ a` use the sparse rows directly (the inequality rows are
+//!   also copied, once per solve, into a fixed-width padded layout for the scans).
+//! - The final point is recomputed in closed form for the final active set (removing the drift
+//!   of the incremental updates) by the same Schur-complement solve as the warm start below, so
+//!   that a warm start from a solve's own active set reproduces it bit for bit; if that solve
+//!   fails its check, from the G-I factors, `x = x₀ − J₁ R⁻ᵀ (Nᵀx₀ − b)`.
+//! - Warm start, in three tries, each accepted only by a full KKT check (every row feasible
+//!   within the feasibility tolerance, the guessed rows tight, their multipliers `≥ −tol`; a
+//!   convex QP's KKT point is its optimum, so this certifies the answer):
+//!   1. the guessed set, with the equalities, as it is: the equality-constrained problem
+//!      through the Schur complement `A_W P⁻¹ A_Wᵀ u = A_W x₀ − b_W` (a bordered Cholesky
+//!      factorisation, cheap with a diagonal `P` and sparse rows, plus one step of iterative
+//!      refinement);
+//!   2. if the guess is at most three changes off (negative multipliers plus violated rows),
+//!      as many repairs: drop the most negative multiplier's row, else add the most violated
+//!      row, and solve again;
+//!   3. otherwise the G-I solve *seeded* with the (repaired) guess: its rows are entered into
+//!      the factorisation like equalities, rows with negative multipliers are dropped one at a
+//!      time (most negative first, `x` recomputed in closed form each time), which yields a
+//!      valid S-pair, and the ordinary G-I iterations continue from there.
+//!
+//!   Out-of-range and repeated indices are ignored. A wrong guess costs time, never
+//!   correctness.
 //!
 //! # Tolerances (see [`ActiveSetSettings`])
 //!
@@ -65,8 +78,9 @@
 //!   pivot is computed by subtraction), so there a row counts as dependent below
 //!   `max(dependence_tol², 1e-13)` relative; a misjudged row only fails the KKT check.
 //!
-//! Each addition or drop of a constraint counts as one iteration; a correct warm start takes
-//! zero.
+//! `iterations` counts the G-I steps that add or drop an inequality, the drops that make a
+//! seeded guess an S-pair, and the repairs of a warm start; equalities and seeded rows entering
+//! the factorisation do not count, and a correct warm start takes zero.
 
 use super::problem::{QpProblem, QpSolution, QpSolver, QpStatus, SparseRows};
 
@@ -76,8 +90,9 @@ const WARM_PIVOT_FLOOR: f64 = 1e-13;
 /// Settings of [`ActiveSetSolver`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct ActiveSetSettings {
-    /// Cap on the iterations, each the addition or the drop of one constraint. Default 200,
-    /// several times what the Chebyshev QP needs cold.
+    /// Cap on the iterations (G-I steps adding or dropping an inequality, and warm-start
+    /// repairs; see the module documentation). Default 200, several times what the Chebyshev
+    /// QP needs cold (about 40 on the degenerate four-contact stance).
     pub max_iterations: usize,
     /// A row `a x ≤ b` (or `a x = b`) is satisfied when `a x − b ≤ feasibility_tol · max(1, |b|)`
     /// (`|a x − b|` for equalities). Default `1e-10`.
@@ -356,7 +371,8 @@ struct Workspace {
     rm: Vec<f64>,
     /// `1 / R_jj`.
     r_inv_diag: Vec<f64>,
-    /// Warm start: lower Cholesky factor of `A_W P⁻¹ A_Wᵀ`, `n × n`, row-major.
+    /// `schur_solve`: the lower Cholesky factor `L` of `A_W P⁻¹ A_Wᵀ`, `n × n`, column-major
+    /// (entry `(r, i)` at `i·n + r`).
     chol: Vec<f64>,
     /// `1 / L_jj`.
     chol_inv_diag: Vec<f64>,
@@ -395,6 +411,8 @@ struct Workspace {
     acc_rhs: Vec<f64>,
     /// The final active inequalities, handed to `schur_solve`.
     final_rows: Vec<usize>,
+    /// The guessed rows being repaired by `repair_guess`.
+    repair_rows: Vec<usize>,
 }
 
 /// Rows longer than this are scanned in CSR form rather than padded.
@@ -402,6 +420,9 @@ const MAX_PAD_WIDTH: usize = 12;
 
 /// Step 1 keeps this many of the most violated rows of a full scan as the next candidates.
 const CANDIDATES: usize = 8;
+
+/// Warm start: changes tried on a wrong guess before the seeded G-I solve.
+const MAX_REPAIRS: usize = 3;
 
 impl Workspace {
     /// Sizes every vector for `problem` (growing allocations only when needed) and sets
@@ -442,6 +463,8 @@ impl Workspace {
         self.candidates.reserve(CANDIDATES);
         self.final_rows.clear();
         self.final_rows.reserve(n);
+        self.repair_rows.clear();
+        self.repair_rows.reserve(n);
         for (k, (&p, &q)) in problem.p_diag.iter().zip(&problem.q).enumerate() {
             self.inv_p[k] = 1.0 / p;
             self.x0[k] = -q / p;
@@ -474,12 +497,98 @@ impl Workspace {
             return self.trivial_status(problem, settings.feasibility_tol);
         }
         self.prepare_scan(problem, settings.feasibility_tol);
-        if let Some(guess) = warm_start {
-            if self.schur_solve(problem, settings, guess) {
-                return QpStatus::Optimal;
+        let Some(guess) = warm_start else {
+            return self.goldfarb_idnani(problem, settings, &[], iterations);
+        };
+        if self.schur_solve(problem, settings, guess) {
+            return QpStatus::Optimal;
+        }
+        // Repairs, then the G-I solve seeded with the repaired guess.
+        let mut rows = std::mem::take(&mut self.repair_rows);
+        let repaired = self.repair_guess(problem, settings, &mut rows, iterations);
+        let status = if repaired {
+            QpStatus::Optimal
+        } else {
+            self.goldfarb_idnani(problem, settings, &rows, iterations)
+        };
+        self.repair_rows = rows;
+        status
+    }
+
+    /// Warm start, second try, after `schur_solve` failed on a guess with at most
+    /// [`MAX_REPAIRS`] defects (negative multipliers and violated rows): as many changes of the
+    /// guessed set, each followed by a new `schur_solve` — drop the guessed row with the most
+    /// negative multiplier, or else add the most violated row. A neighbouring problem's active
+    /// set is typically a change or two away. Success is the same KKT certificate as for the
+    /// guess itself; on failure `rows` holds the last set tried, a better seed for the G-I solve
+    /// than the original guess.
+    fn repair_guess(
+        &mut self,
+        problem: &QpProblem,
+        settings: &ActiveSetSettings,
+        rows: &mut Vec<usize>,
+        iterations: &mut usize,
+    ) -> bool {
+        let m_eq = self.m_eq;
+        // Only when the guess is a few changes off: count its negative multipliers and
+        // violated rows first.
+        let u_scale = self.u[..self.k].iter().fold(1.0_f64, |m, u| m.max(u.abs()));
+        let u_floor = -settings.multiplier_tol * u_scale;
+        let mut defects = self.u[self.k_eq..self.k]
+            .iter()
+            .filter(|&&u| u < u_floor)
+            .count();
+        self.for_each_inequality(problem, |i, s| {
+            defects += usize::from(!self.in_active[i] && s > self.in_threshold[i]);
+        });
+        if defects > MAX_REPAIRS {
+            rows.clear();
+            rows.extend(self.active[self.k_eq..self.k].iter().map(|&id| id - m_eq));
+            return false;
+        }
+        for _ in 0..MAX_REPAIRS {
+            // The rows that schur_solve kept, in their order.
+            rows.clear();
+            rows.extend(self.active[self.k_eq..self.k].iter().map(|&id| id - m_eq));
+            if *iterations >= settings.max_iterations
+                || !(self.x.iter().all(|v| v.is_finite()) && self.u.iter().all(|v| v.is_finite()))
+            {
+                return false;
+            }
+            let u_scale = self.u[..self.k].iter().fold(1.0_f64, |m, u| m.max(u.abs()));
+            let mut worst = None;
+            let mut worst_u = -settings.multiplier_tol * u_scale;
+            for (j, &u) in self.u[self.k_eq..self.k].iter().enumerate() {
+                if u < worst_u {
+                    worst_u = u;
+                    worst = Some(j);
+                }
+            }
+            if let Some(j) = worst {
+                rows.remove(j);
+            } else {
+                let mut best = 0.0;
+                let mut arg = None;
+                self.for_each_inequality(problem, |i, s| {
+                    let score = s * self.inv_norm[i];
+                    if !self.in_active[i] && s > self.in_threshold[i] && score > best {
+                        best = score;
+                        arg = Some(i);
+                    }
+                });
+                match arg {
+                    Some(i) if rows.len() < self.n => rows.push(i),
+                    _ => return false, // the failure is elsewhere (an equality, a tight row)
+                }
+            }
+            *iterations += 1;
+            if self.schur_solve(problem, settings, rows) {
+                return true;
             }
         }
-        self.goldfarb_idnani(problem, settings, warm_start.unwrap_or(&[]), iterations)
+        rows.clear();
+        rows.extend(self.active[self.k_eq..self.k].iter().map(|&id| id - m_eq));
+        false
     }
 
     /// A problem without variables: every row reads `0 (= or ≤) b`.
@@ -698,17 +807,17 @@ impl Workspace {
         self.skipped_eq.clear();
     }
 
-    /// `d = Jᵀ a` from the sparse row (a sparse dot with each column of `J`); returns
-    /// `‖d‖² = aᵀ P⁻¹ a`.
+    /// `d = Jᵀ a` from the sparse row, `d = Σ_c a_c J[c, ·]` (for each non-zero of the row, one
+    /// pass over the columns of `J`); returns `‖d‖² = aᵀ P⁻¹ a`.
     fn compute_d(&mut self, cols: &[usize], vals: &[f64]) -> f64 {
         let n = self.n;
-        let mut norm2 = 0.0;
-        for (dj, col) in self.d.iter_mut().zip(self.jm.chunks_exact(n)) {
-            let s = sparse_dot(cols, vals, col);
-            *dj = s;
-            norm2 += s * s;
+        self.d.iter_mut().for_each(|v| *v = 0.0);
+        for (&c, &v) in cols.iter().zip(vals) {
+            for (dj, col) in self.d.iter_mut().zip(self.jm.chunks_exact(n)) {
+                *dj += v * col[c];
+            }
         }
-        norm2
+        self.d.iter().map(|v| v * v).sum()
     }
 
     /// Rotates the columns of `J₂` (Givens, pivot column `k`) until `d₂ = (h, 0, …, 0)` with
@@ -842,40 +951,15 @@ impl Workspace {
     fn select_violated(&mut self, problem: &QpProblem) -> Option<usize> {
         let mut best = 0.0;
         let mut arg = usize::MAX;
-        static MODE: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
-        let mode = *MODE.get_or_init(|| {
-            std::env::var("ASMODE")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(0)
-        });
-        let n = self.n;
         for &i in &self.candidates {
             if self.in_active[i] {
                 continue;
             }
             let (cols, vals) = problem.ineq.row(i);
             let s = sparse_dot(cols, vals, &self.x) - problem.ineq.rhs[i];
-            if s > self.in_threshold[i] {
-                let score = if mode == 1 {
-                    let mut dn = 0.0;
-                    for (&c, &v) in cols.iter().zip(vals) {
-                        dn += v * v * self.inv_p[c];
-                    }
-                    let mut d1 = 0.0;
-                    for col in self.jm.chunks_exact(n).take(self.k) {
-                        let t = sparse_dot(cols, vals, col);
-                        d1 += t * t;
-                    }
-                    let d2 = (dn - d1).max(1e-6 * dn);
-                    s / d2.sqrt()
-                } else {
-                    s * self.inv_norm[i]
-                };
-                if score > best {
-                    best = score;
-                    arg = i;
-                }
+            if s > self.in_threshold[i] && s * self.inv_norm[i] > best {
+                best = s * self.inv_norm[i];
+                arg = i;
             }
         }
         if arg != usize::MAX {
@@ -901,29 +985,41 @@ impl Workspace {
         self.candidates.first().copied()
     }
 
-    /// Per-solve data of step 1: row norms, thresholds and the padded rows.
+    /// Per-solve data of step 1: row norms, thresholds and the padded rows (one pass over the
+    /// CSR arrays; element loops rather than `copy_from_slice`, whose `memcpy` call would cost
+    /// more than these short rows).
     fn prepare_scan(&mut self, problem: &QpProblem, tol: f64) {
         let rows = &problem.ineq;
         let m_in = rows.len();
-        let mut width = 0;
+        let starts = &rows.row_start[..];
+        let width = if m_in == 0 {
+            0
+        } else {
+            starts.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0)
+        };
+        self.pad_width = if width <= MAX_PAD_WIDTH { width } else { 0 };
+        let w = self.pad_width;
+        self.pad_col.resize(m_in * w, 0);
+        self.pad_val.resize(m_in * w, 0.0);
         for i in 0..m_in {
-            let (cols, vals) = rows.row(i);
-            width = width.max(cols.len());
+            let (cols, vals) = (
+                &rows.col[starts[i]..starts[i + 1]],
+                &rows.val[starts[i]..starts[i + 1]],
+            );
             let norm = vals.iter().map(|v| v * v).sum::<f64>().sqrt();
             self.inv_norm[i] = if norm > 0.0 { 1.0 / norm } else { 1.0 };
             self.in_threshold[i] = threshold(tol, rows.rhs[i]);
-        }
-        if width > MAX_PAD_WIDTH || width == 0 {
-            self.pad_width = 0;
-            return;
-        }
-        self.pad_width = width;
-        reset(&mut self.pad_col, m_in * width, 0);
-        reset(&mut self.pad_val, m_in * width, 0.0);
-        for i in 0..m_in {
-            let (cols, vals) = rows.row(i);
-            self.pad_col[i * width..i * width + cols.len()].copy_from_slice(cols);
-            self.pad_val[i * width..i * width + vals.len()].copy_from_slice(vals);
+            if w > 0 {
+                let pc = &mut self.pad_col[i * w..i * w + w];
+                let pv = &mut self.pad_val[i * w..i * w + w];
+                for (k, (c, v)) in pc.iter_mut().zip(pv.iter_mut()).enumerate() {
+                    if k < cols.len() {
+                        (*c, *v) = (cols[k], vals[k]);
+                    } else {
+                        (*c, *v) = (0, 0.0);
+                    }
+                }
+            }
         }
     }
 
@@ -1949,6 +2045,7 @@ mod tests {
     fn warm_start_with_wrong_guesses() {
         let mut rng = Rng::new(23);
         let mut solver = ActiveSetSolver::default();
+        let (mut stale_iterations, mut cold_iterations) = (0, 0);
         for trial in 0..50 {
             let prob = chebyshev_like(&mut rng, 4, 6, 73);
             let cold = solve_with(&mut solver, &prob, None);
@@ -1993,7 +2090,65 @@ mod tests {
             assert_eq!(warm.status, Some(QpStatus::Optimal));
             assert_close(&warm.x, &reference.x, 1e-9, &format!("trial {trial} stale"));
             assert_kkt(&moved, &warm, 1e-8, 1e-9);
-            assert!(warm.iterations <= reference.iterations, "trial {trial}");
+            stale_iterations += warm.iterations;
+            cold_iterations += reference.iterations;
+        }
+        // On average a stale active set is still a good start.
+        assert!(
+            2 * stale_iterations < cold_iterations,
+            "{stale_iterations} vs {cold_iterations}"
+        );
+    }
+
+    #[test]
+    fn warm_start_one_change_off_is_repaired() {
+        // Bounds x_k ≤ u_k pulled against by the cost, plus slack coupling rows: the optimum's
+        // active set is the set of bounds below their targets. A guess one bound short, or
+        // with one bound too many, is one repair away.
+        let mut rng = Rng::new(29);
+        let mut solver = ActiveSetSolver::default();
+        for trial in 0..40 {
+            let n = 6 + rng.below(10);
+            let p_diag: Vec<f64> = (0..n).map(|_| rng.range(0.01, 1.0)).collect();
+            let target: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
+            let q: Vec<f64> = (0..n).map(|k| -p_diag[k] * target[k]).collect();
+            let mut ineq = SparseRows::new();
+            for k in 0..n {
+                ineq.push([(k, 1.0)], rng.range(-1.0, 1.0));
+            }
+            for _ in 0..5 {
+                ineq.push(rng.sparse_entries(0..n, 0.5), 100.0);
+            }
+            let prob = QpProblem {
+                p_diag,
+                q,
+                eq: SparseRows::new(),
+                ineq,
+            };
+            let cold = solve_with(&mut solver, &prob, None);
+            assert_eq!(cold.status, Some(QpStatus::Optimal));
+            let active: Vec<usize> = (0..n).filter(|&k| target[k] > prob.ineq.rhs[k]).collect();
+            let mut sorted = cold.active_set.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, active, "trial {trial}");
+            let inactive: Vec<usize> = (0..n).filter(|k| !active.contains(k)).collect();
+            let mut guesses = Vec::new();
+            if !active.is_empty() {
+                let mut minus = active.clone();
+                minus.remove(rng.below(minus.len()));
+                guesses.push(minus);
+            }
+            if !inactive.is_empty() {
+                let mut plus = active.clone();
+                plus.push(inactive[rng.below(inactive.len())]);
+                guesses.push(plus);
+            }
+            for guess in guesses {
+                let warm = solve_with(&mut solver, &prob, Some(&guess));
+                assert_eq!(warm.status, Some(QpStatus::Optimal), "trial {trial}");
+                assert_close(&warm.x, &cold.x, 1e-12, &format!("trial {trial} {guess:?}"));
+                assert_eq!(warm.iterations, 1, "trial {trial}: {guess:?}");
+            }
         }
     }
 
@@ -2095,14 +2250,25 @@ mod tests {
                 ws.in_active.as_ptr() as usize,
                 ws.inv_norm.as_ptr() as usize,
                 ws.skipped_eq.as_ptr() as usize,
+                ws.candidates.as_ptr() as usize,
+                ws.final_rows.as_ptr() as usize,
+                ws.repair_rows.as_ptr() as usize,
+                ws.pad_col.as_ptr() as usize,
+                ws.acc.as_ptr() as usize,
             ]
         };
         let before = ptrs(&out, &solver.ws);
         let other = chebyshev_like(&mut rng, 4, 6, 73);
+        let mut stale = prob.clone();
+        stale.ineq.rhs.iter_mut().for_each(|b| *b += 0.01);
+        let mut one_off = guess.clone();
+        one_off.pop();
         for _ in 0..3 {
             solver.solve(&other, None, &mut out);
             solver.solve(&other, Some(&[3, 1, 4, 1, 5, 900]), &mut out);
             solver.solve(&prob, Some(&guess), &mut out);
+            solver.solve(&prob, Some(&one_off), &mut out);
+            solver.solve(&stale, Some(&guess), &mut out);
             // A smaller problem keeps the allocations too.
             solver.solve(&chebyshev_like(&mut rng, 2, 4, 30), None, &mut out);
         }
