@@ -89,9 +89,16 @@ fn bad_file(name: &str, edit: impl Fn(&str) -> String) -> PathBuf {
     path
 }
 
+/// A named edit of a good stance file and the fragments its error message must contain.
+type BadCase = (
+    &'static str,
+    Box<dyn Fn(&str) -> String>,
+    &'static [&'static str],
+);
+
 #[test]
 fn bad_stance_files_exit_2_naming_file_field_and_problem() {
-    let cases: Vec<(&str, Box<dyn Fn(&str) -> String>, &[&str])> = vec![
+    let cases: Vec<BadCase> = vec![
         (
             "missing-field",
             Box::new(|t: &str| t.replacen("\"friction\": 0.5,", "", 1)),

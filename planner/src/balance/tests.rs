@@ -561,7 +561,7 @@ fn lowering_friction_on_a_slope_makes_it_infeasible_for_both_backends() {
                 contact(
                     "RightFoot",
                     [0.0, -0.1, 0.0],
-                    [0.0, 0.5236, 0.0],
+                    [0.0, std::f64::consts::FRAC_PI_6, 0.0],
                     [0.12, 0.065],
                     mu,
                     ContactMode::Fixed,
@@ -569,7 +569,7 @@ fn lowering_friction_on_a_slope_makes_it_infeasible_for_both_backends() {
                 contact(
                     "LeftFoot",
                     [0.0, 0.1, 0.0],
-                    [0.0, 0.5236, 0.0],
+                    [0.0, std::f64::consts::FRAC_PI_6, 0.0],
                     [0.12, 0.065],
                     mu,
                     ContactMode::Fixed,

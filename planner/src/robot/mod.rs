@@ -3,6 +3,7 @@
 //! Read [`model`] for the tree and frame conventions, [`configuration`] for the layout of `q` and `v`,
 //! [`jacobian`] for the Jacobian layout and [`description`] for the contact-surface convention.
 
+pub mod collision;
 pub mod com;
 pub mod configuration;
 pub mod crba;
@@ -19,6 +20,7 @@ pub mod spatial;
 #[cfg(test)]
 pub(crate) mod test_util;
 
+pub use collision::{ClosestPair, Environment, Obstacle, Proximity, RobotCollision, Separation};
 pub use com::{center_of_mass, com_jacobian};
 pub use configuration::{integrate, integrate_into, neutral};
 pub use crba::crba;
