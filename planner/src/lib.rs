@@ -7,6 +7,7 @@
 pub mod balance;
 pub mod contact;
 pub mod error;
+pub mod ik;
 pub mod qp;
 pub mod robot;
 pub mod stance;
