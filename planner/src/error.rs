@@ -55,6 +55,12 @@ pub enum Error {
     Invalid { file: PathBuf, source: InvalidValue },
     #[error("settings: {0}")]
     Settings(InvalidValue),
+    /// A robot description or URDF that cannot be used (the message names file and element).
+    #[error(transparent)]
+    Robot(#[from] crate::robot::RobotError),
+    /// A directory that should hold exactly one `*.robot.json` does not.
+    #[error("{}: {problem}", dir.display())]
+    RobotDirectory { dir: PathBuf, problem: String },
 }
 
 /// Checks that `value` is finite, naming `field` otherwise.

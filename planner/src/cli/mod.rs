@@ -1,6 +1,8 @@
 //! Command-line interface of the planner: argument parsing and one module per command.
 
 mod balance;
+mod pose;
+mod svg;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,6 +31,23 @@ enum Command {
         /// QP backend.
         #[arg(long, value_enum, default_value_t = SolverChoice::ActiveSet)]
         solver: SolverChoice,
+    },
+    /// Balance one stance, then find the robot's posture for it (whole-body IK).
+    ///
+    /// Exit 0: balanced and reached collision-free; 1: infeasible balance, unreachable target or
+    /// collision; 2: bad input (stance, URDF or description); 3: solver failure.
+    Pose {
+        /// Stance file (JSON; format in README.md), with optional `obstacles`.
+        stance: PathBuf,
+        /// Directory holding the robot's `*.robot.json` (and the URDF it names).
+        #[arg(long, default_value = pose::DEFAULT_ROBOT_DIR)]
+        robot: PathBuf,
+        /// Print the result as JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Write a drawing of the posture (front, side and top views) to this SVG file.
+        #[arg(long, value_name = "OUT.svg")]
+        svg: Option<PathBuf>,
     },
 }
 
@@ -62,5 +81,11 @@ pub fn run(cli: Cli) -> Result<Outcome, planner::Error> {
             json,
             solver,
         } => balance::run(&stance, json, solver),
+        Command::Pose {
+            stance,
+            robot,
+            json,
+            svg,
+        } => pose::run(&stance, &robot, json, svg.as_deref()),
     }
 }

@@ -34,6 +34,7 @@ use crate::contact::{
     SlidingMotion,
 };
 use crate::error::{finite, Error, InvalidValue};
+use crate::robot::collision::Obstacle;
 
 /// The stance file as written on disk.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -47,6 +48,52 @@ pub struct StanceFile {
     pub gravity_world_mps2: [f64; 3],
     pub com: ComFile,
     pub contacts: Vec<ContactFile>,
+    /// Optional environment geometry for collision checks (`planner pose`); the balance core
+    /// ignores it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<ObstacleFile>,
+}
+
+/// An obstacle box: centre, orientation (`R = Rz(yaw)·Ry(pitch)·Rx(roll)`) and half-extents.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleFile {
+    pub name: String,
+    pub position_world_m: [f64; 3],
+    pub rpy_world_rad: [f64; 3],
+    pub half_extents_m: [f64; 3],
+}
+
+impl ObstacleFile {
+    /// The obstacle, or the field (relative to the obstacle) that is invalid.
+    pub fn to_obstacle(&self) -> Result<Obstacle, InvalidValue> {
+        if self.name.trim().is_empty() {
+            return Err(InvalidValue::new("name", "must not be empty"));
+        }
+        let position = point("position_world_m", self.position_world_m)?;
+        for (axis, x) in self.rpy_world_rad.iter().enumerate() {
+            finite(&format!("rpy_world_rad[{axis}]"), *x)?;
+        }
+        for (axis, h) in self.half_extents_m.iter().enumerate() {
+            if !(h.is_finite() && *h > 0.0) {
+                return Err(InvalidValue::new(
+                    format!("half_extents_m[{axis}]"),
+                    format!("must be > 0 and finite, got {h}"),
+                ));
+            }
+        }
+        let [roll, pitch, yaw] = self.rpy_world_rad;
+        let pose_world_obstacle = Isometry3::from_parts(
+            Translation3::from(position.coords),
+            UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+        );
+        Obstacle::new_box(
+            self.name.clone(),
+            pose_world_obstacle,
+            Vector3::from(self.half_extents_m),
+        )
+        .map_err(|problem| InvalidValue::new("half_extents_m", problem))
+    }
 }
 
 fn default_gravity() -> [f64; 3] {
@@ -181,8 +228,26 @@ impl ContactFile {
 }
 
 impl StanceFile {
-    /// Validates the file's values and builds the stance.
+    /// The obstacles, validated (names unique).
+    pub fn obstacles(&self) -> Result<Vec<Obstacle>, InvalidValue> {
+        let mut out: Vec<Obstacle> = Vec::with_capacity(self.obstacles.len());
+        for (i, o) in self.obstacles.iter().enumerate() {
+            let field = format!("obstacles[{i}]");
+            let obstacle = o.to_obstacle().map_err(|e| e.within(&field))?;
+            if out.iter().any(|p| p.name == obstacle.name) {
+                return Err(InvalidValue::new(
+                    format!("{field}.name"),
+                    format!("`{}` is used twice", obstacle.name),
+                ));
+            }
+            out.push(obstacle);
+        }
+        Ok(out)
+    }
+
+    /// Validates the file's values (the obstacles too) and builds the stance.
     pub fn to_stance(&self) -> Result<Stance, InvalidValue> {
+        self.obstacles()?;
         let com = match self.com {
             ComFile::Free { target_world_m } => ComConstraint::Free {
                 target_world: point("com.free.target_world_m", target_world_m)?,
@@ -246,6 +311,7 @@ impl StanceFile {
                 .iter()
                 .map(ContactFile::from_contact)
                 .collect(),
+            obstacles: Vec::new(),
         }
     }
 }
@@ -347,6 +413,33 @@ mod tests {
             (normal - Vector3::new(-1.0, 0.0, 0.0)).norm() < 1e-12,
             "{normal}"
         );
+    }
+
+    #[test]
+    fn obstacles_are_optional_and_validated_by_field() {
+        let (file, _) = parse_stance_json(GOOD, Path::new("s.json")).unwrap();
+        assert!(file.obstacles.is_empty());
+        let with = |o: &str| {
+            GOOD.replacen(
+                "\"contacts\": [",
+                &format!("\"obstacles\": [{o}],\n\"contacts\": ["),
+                1,
+            )
+        };
+        let wall = r#"{"name": "wall", "position_world_m": [0.55, 0.0, 1.0], "rpy_world_rad": [0.0, 0.0, 0.0], "half_extents_m": [0.1, 1.0, 1.0]}"#;
+        let (file, _) = parse_stance_json(&with(wall), Path::new("s.json")).unwrap();
+        let obstacles = file.obstacles().unwrap();
+        assert_eq!(obstacles.len(), 1);
+        assert_eq!(obstacles[0].name, "wall");
+        let m = message(&with(&wall.replace("[0.1, 1.0, 1.0]", "[0.1, 0.0, 1.0]")));
+        assert!(m.contains("obstacles[0].half_extents_m[1]"), "{m}");
+        let m = message(&with(&format!("{wall}, {wall}")));
+        assert!(
+            m.contains("obstacles[1].name") && m.contains("twice"),
+            "{m}"
+        );
+        let m = message(&with(&wall.replace("\"name\"", "\"nmae\"")));
+        assert!(m.contains("obstacles[0]") && m.contains("nmae"), "{m}");
     }
 
     #[test]

@@ -6,7 +6,7 @@ mod stance_def;
 
 pub use file::{
     load_stance_file, parse_stance_json, ComFile, ContactFile, ModeFile, NormalForceFile,
-    StanceFile,
+    ObstacleFile, StanceFile,
 };
 pub use perturbation::{perturb, PerturbationRanges, SplitMix64};
 pub use stance_def::{ComConstraint, Stance, STANDARD_GRAVITY_MPS2};

@@ -1,0 +1,260 @@
+//! A hand-written SVG of a posture: the robot's link shapes, the contact surfaces and obstacles
+//! in three orthographic views (front, side, top), with a legend.
+
+use std::fmt::Write as _;
+
+use nalgebra::{Isometry3, Point3, Vector2, Vector3};
+
+/// One thing to draw: a convex outline (world points, hulled per view) with its style.
+pub struct Item {
+    pub points_world: Vec<Point3<f64>>,
+    pub fill: &'static str,
+    pub stroke: &'static str,
+    pub opacity: f64,
+    /// Items of a higher layer are drawn over those of a lower one whatever their depth.
+    pub layer: u8,
+}
+
+/// A legend entry.
+pub struct LegendEntry {
+    pub label: String,
+    pub color: &'static str,
+}
+
+/// A marker (the CoM): a cross at a world point.
+pub struct Marker {
+    pub point_world: Point3<f64>,
+    pub color: &'static str,
+}
+
+/// An orthographic view: screen x and y (down) axes, and the viewing direction (into the screen).
+struct View {
+    title: &'static str,
+    right: Vector3<f64>,
+    down: Vector3<f64>,
+    into: Vector3<f64>,
+}
+
+fn views() -> [View; 3] {
+    [
+        View {
+            title: "front (from +x, robot's left on the right)",
+            right: Vector3::y(),
+            down: -Vector3::z(),
+            into: -Vector3::x(),
+        },
+        View {
+            title: "side (from −y, forward to the right)",
+            right: Vector3::x(),
+            down: -Vector3::z(),
+            into: Vector3::y(),
+        },
+        View {
+            title: "top (from +z, forward up)",
+            right: -Vector3::y(),
+            down: -Vector3::x(),
+            into: -Vector3::z(),
+        },
+    ]
+}
+
+/// Convex hull of 2-D points (Andrew's monotone chain), counter-clockwise.
+fn hull(mut points: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
+    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    points.dedup_by(|a, b| (*a - *b).norm() < 1e-12);
+    if points.len() < 3 {
+        return points;
+    }
+    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
+        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
+    };
+    let mut lower: Vec<Vector2<f64>> = Vec::new();
+    for p in &points {
+        while lower.len() >= 2 && cross(&lower[lower.len() - 2], &lower[lower.len() - 1], p) <= 0.0
+        {
+            lower.pop();
+        }
+        lower.push(*p);
+    }
+    let mut upper: Vec<Vector2<f64>> = Vec::new();
+    for p in points.iter().rev() {
+        while upper.len() >= 2 && cross(&upper[upper.len() - 2], &upper[upper.len() - 1], p) <= 0.0
+        {
+            upper.pop();
+        }
+        upper.push(*p);
+    }
+    lower.pop();
+    upper.pop();
+    lower.extend(upper);
+    lower
+}
+
+/// World corners of a rectangle of half-extents `hx`, `hy` in the plane of `pose`.
+pub fn rectangle(pose: &Isometry3<f64>, hx: f64, hy: f64) -> Vec<Point3<f64>> {
+    [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+        .iter()
+        .map(|(sx, sy)| pose * Point3::new(sx * hx, sy * hy, 0.0))
+        .collect()
+}
+
+/// The SVG text.
+pub fn render(title: &str, items: &[Item], markers: &[Marker], legend: &[LegendEntry]) -> String {
+    const PANEL_W: f64 = 420.0;
+    const PANEL_H: f64 = 480.0;
+    const MARGIN: f64 = 30.0;
+    const LEGEND_W: f64 = 220.0;
+    let views = views();
+    // One scale for every view: the largest extent of the scene along any screen axis.
+    let all = items
+        .iter()
+        .flat_map(|i| i.points_world.iter())
+        .chain(markers.iter().map(|m| &m.point_world));
+    let (mut lo, mut hi) = (
+        Vector3::repeat(f64::INFINITY),
+        Vector3::repeat(f64::NEG_INFINITY),
+    );
+    for p in all {
+        lo = lo.inf(&p.coords);
+        hi = hi.sup(&p.coords);
+    }
+    if !lo.iter().all(|v| v.is_finite()) {
+        lo = Vector3::repeat(-1.0);
+        hi = Vector3::repeat(1.0);
+    }
+    let extent = (hi - lo).max().max(1e-3);
+    let scale = (PANEL_W.min(PANEL_H) - 2.0 * MARGIN) / extent;
+    let centre = (lo + hi) / 2.0;
+    let width = 3.0 * PANEL_W + LEGEND_W;
+    let height = PANEL_H + 40.0;
+    let mut svg = String::new();
+    let _ = writeln!(
+        svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" font-family="sans-serif">"#
+    );
+    let _ = writeln!(svg, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let _ = writeln!(
+        svg,
+        r#"<text x="10" y="22" font-size="16">{}</text>"#,
+        escape(title)
+    );
+    for (v, view) in views.iter().enumerate() {
+        let x0 = v as f64 * PANEL_W;
+        let y0 = 40.0;
+        let to_screen = |p: &Point3<f64>| {
+            let d = p.coords - centre;
+            Vector2::new(
+                x0 + PANEL_W / 2.0 + scale * d.dot(&view.right),
+                y0 + PANEL_H / 2.0 + scale * d.dot(&view.down),
+            )
+        };
+        let _ = writeln!(
+            svg,
+            r##"<rect x="{:.1}" y="{y0}" width="{:.1}" height="{PANEL_H}" fill="none" stroke="#bbb"/>"##,
+            x0 + 2.0,
+            PANEL_W - 4.0
+        );
+        let _ = writeln!(
+            svg,
+            r#"<text x="{:.1}" y="{:.1}" font-size="13">{}</text>"#,
+            x0 + 10.0,
+            y0 + 18.0,
+            escape(view.title)
+        );
+        // Painter's order: far first (largest depth along the viewing direction).
+        let mut order: Vec<(u8, f64, usize)> = items
+            .iter()
+            .enumerate()
+            .map(|(k, i)| {
+                let n = i.points_world.len().max(1) as f64;
+                let mean: Vector3<f64> = i
+                    .points_world
+                    .iter()
+                    .map(|p| p.coords)
+                    .sum::<Vector3<f64>>()
+                    / n;
+                (i.layer, -mean.dot(&view.into), k)
+            })
+            .collect();
+        order.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        for (_, _, k) in order {
+            let item = &items[k];
+            let outline = hull(item.points_world.iter().map(to_screen).collect());
+            if outline.len() < 2 {
+                continue;
+            }
+            let points: Vec<String> = outline
+                .iter()
+                .map(|p| format!("{:.1},{:.1}", p.x, p.y))
+                .collect();
+            let _ = writeln!(
+                svg,
+                r#"<polygon points="{}" fill="{}" fill-opacity="{:.2}" stroke="{}" stroke-width="1"/>"#,
+                points.join(" "),
+                item.fill,
+                item.opacity,
+                item.stroke
+            );
+        }
+        for m in markers {
+            let c = to_screen(&m.point_world);
+            let _ = writeln!(
+                svg,
+                r#"<path d="M {:.1} {:.1} l 12 12 M {:.1} {:.1} l 12 -12" stroke="{}" stroke-width="2.5"/>"#,
+                c.x - 6.0,
+                c.y - 6.0,
+                c.x - 6.0,
+                c.y + 6.0,
+                m.color
+            );
+        }
+        // A 0.5 m scale bar.
+        let _ = writeln!(
+            svg,
+            r#"<path d="M {:.1} {:.1} h {:.1}" stroke="black" stroke-width="2"/><text x="{:.1}" y="{:.1}" font-size="11">0.5 m</text>"#,
+            x0 + 15.0,
+            y0 + PANEL_H - 15.0,
+            0.5 * scale,
+            x0 + 20.0 + 0.5 * scale,
+            y0 + PANEL_H - 11.0
+        );
+    }
+    let lx = 3.0 * PANEL_W + 10.0;
+    let _ = writeln!(svg, r#"<text x="{lx}" y="62" font-size="14">legend</text>"#);
+    for (k, e) in legend.iter().enumerate() {
+        let y = 80.0 + 22.0 * k as f64;
+        let _ = writeln!(
+            svg,
+            r#"<rect x="{lx}" y="{y}" width="16" height="14" fill="{}" stroke="black"/><text x="{:.1}" y="{:.1}" font-size="12">{}</text>"#,
+            e.color,
+            lx + 22.0,
+            y + 12.0,
+            escape(&e.label)
+        );
+    }
+    svg.push_str("</svg>\n");
+    svg
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hull_of_a_square_with_an_inner_point() {
+        let h = hull(vec![
+            Vector2::new(0.0, 0.0),
+            Vector2::new(1.0, 0.0),
+            Vector2::new(0.5, 0.5),
+            Vector2::new(1.0, 1.0),
+            Vector2::new(0.0, 1.0),
+        ]);
+        assert_eq!(h.len(), 4);
+    }
+}
