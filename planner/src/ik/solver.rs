@@ -54,6 +54,8 @@ pub struct WholeBodyIk {
     proximities: Vec<Proximity>,
     q_next: DVector<f64>,
     dv: DVector<f64>,
+    /// `(position m, angle rad)` error of every contact target, `errors`.
+    errors: Vec<(f64, f64)>,
 }
 
 /// A target resolved against the model.
@@ -78,6 +80,7 @@ impl WholeBodyIk {
             proximities: Vec::new(),
             q_next: DVector::zeros(model.nq()),
             dv: DVector::zeros(model.nv()),
+            errors: Vec::new(),
         })
     }
 
@@ -130,8 +133,8 @@ impl WholeBodyIk {
         let mut warm: Vec<usize> = Vec::new();
         for _ in 0..s.max_iterations {
             forward_kinematics(model, &mut self.data, &q);
-            let (residuals, com_error) = self.residuals(model, targets, &resolved);
-            if self.within_tolerance(&residuals, com_error) {
+            let com_error = self.errors(model, targets, &resolved);
+            if self.within_tolerance(com_error) {
                 break;
             }
             let joint_rows = self.build(
@@ -145,9 +148,10 @@ impl WholeBodyIk {
                 &on_contact_body,
             );
             iterations += 1;
-            let warm_rows: Vec<usize> = warm.iter().copied().filter(|&r| r < joint_rows).collect();
+            // Only the joint rows keep their indices from one iteration to the next.
+            warm.retain(|&r| r < joint_rows);
             self.solver
-                .solve(&self.problem, Some(&warm_rows), &mut self.solution);
+                .solve(&self.problem, Some(&warm), &mut self.solution);
             if self.solution.status() != QpStatus::Optimal && self.problem.ineq.len() > joint_rows {
                 // Ask the distance rows only not to get worse: Δv = 0 is then feasible.
                 for rhs in &mut self.problem.ineq.rhs[joint_rows..] {
@@ -172,7 +176,19 @@ impl WholeBodyIk {
             }
         }
         forward_kinematics(model, &mut self.data, &q);
-        let (residuals, com_error) = self.residuals(model, targets, &resolved);
+        let com_error = self.errors(model, targets, &resolved);
+        let residuals: Vec<ContactResidual> = targets
+            .contacts
+            .iter()
+            .zip(&self.errors)
+            .map(
+                |(t, &(position_error_m, angle_error_rad))| ContactResidual {
+                    surface: t.surface.clone(),
+                    position_error_m,
+                    angle_error_rad,
+                },
+            )
+            .collect();
         let min_self = collision
             .closest_self(&self.data)
             .map(|p| collision.describe(&p, environment));
@@ -192,7 +208,7 @@ impl WholeBodyIk {
         .min_by(|a, b| a.distance_m.total_cmp(&b.distance_m));
         let status = if let Some(f) = failure {
             IkStatus::SolverFailed(f)
-        } else if !self.within_tolerance(&residuals, com_error) {
+        } else if !self.within_tolerance(com_error) {
             let mut short: Vec<Shortfall> = residuals
                 .iter()
                 .filter(|r| {
@@ -280,55 +296,41 @@ impl WholeBodyIk {
         Ok(out)
     }
 
-    /// Errors of every contact and of the CoM at the current kinematics.
-    fn residuals(
-        &mut self,
-        model: &RobotModel,
-        targets: &IkTargets,
-        resolved: &[Resolved],
-    ) -> (Vec<ContactResidual>, f64) {
-        let residuals = targets
-            .contacts
-            .iter()
-            .zip(resolved)
-            .map(|(t, r)| {
-                let pose = self.data.pose_world_frame(r.frame);
-                let target = &t.pose_world_surface;
-                let (position_error_m, angle_error_rad) = match r.mode {
-                    TargetMode::Fixed => (
-                        (pose.translation.vector - target.translation.vector).norm(),
-                        (pose.rotation * target.rotation.inverse()).angle(),
-                    ),
-                    TargetMode::Sliding => {
-                        let n = target.rotation * Vector3::z();
-                        let z = pose.rotation * Vector3::z();
-                        (
-                            n.dot(&(pose.translation.vector - target.translation.vector))
-                                .abs(),
-                            z.cross(&n).norm().atan2(z.dot(&n)),
-                        )
-                    }
-                };
-                ContactResidual {
-                    surface: t.surface.clone(),
-                    position_error_m,
-                    angle_error_rad,
+    /// Errors `(position m, angle rad)` of every contact into `self.errors`, and the CoM's
+    /// distance to its target, at the current kinematics. Does not allocate once sized.
+    fn errors(&mut self, model: &RobotModel, targets: &IkTargets, resolved: &[Resolved]) -> f64 {
+        self.errors.clear();
+        for (t, r) in targets.contacts.iter().zip(resolved) {
+            let pose = self.data.pose_world_frame(r.frame);
+            let target = &t.pose_world_surface;
+            self.errors.push(match r.mode {
+                TargetMode::Fixed => (
+                    (pose.translation.vector - target.translation.vector).norm(),
+                    (pose.rotation * target.rotation.inverse()).angle(),
+                ),
+                TargetMode::Sliding => {
+                    let n = target.rotation * Vector3::z();
+                    let z = pose.rotation * Vector3::z();
+                    (
+                        n.dot(&(pose.translation.vector - target.translation.vector))
+                            .abs(),
+                        z.cross(&n).norm().atan2(z.dot(&n)),
+                    )
                 }
-            })
-            .collect();
-        let com_error = match targets.com_world {
+            });
+        }
+        match targets.com_world {
             Some(c) => (crate::robot::center_of_mass(model, &mut self.data) - c.coords).norm(),
             None => 0.0,
-        };
-        (residuals, com_error)
+        }
     }
 
-    fn within_tolerance(&self, residuals: &[ContactResidual], com_error: f64) -> bool {
+    /// Whether `self.errors` and `com_error` are within the tolerances.
+    fn within_tolerance(&self, com_error: f64) -> bool {
         let s = &self.settings;
         com_error <= s.com_tolerance_m
-            && residuals.iter().all(|r| {
-                r.position_error_m <= s.position_tolerance_m
-                    && r.angle_error_rad <= s.angle_tolerance_rad
+            && self.errors.iter().all(|&(position, angle)| {
+                position <= s.position_tolerance_m && angle <= s.angle_tolerance_rad
             })
     }
 
