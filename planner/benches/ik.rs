@@ -1,4 +1,4 @@
-//! Whole-body IK of the paper's four-contact stance from half-sitting (CoM target from the Chebyshev QP).
+//! Whole-body IK of the paper's four-contact stance, with its obstacles, from half-sitting (CoM target from the Chebyshev QP).
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -20,14 +20,17 @@ fn ik(c: &mut Criterion) {
         Ok(robot) => robot,
         Err(e) => panic!("{e}"),
     };
-    let (_, stance) =
+    let (file, stance) =
         match load_stance_file(&root.join("environments/stances/paper-four-fixed.json")) {
             Ok(s) => s,
             Err(e) => panic!("{e}"),
         };
     let model = &robot.model;
     let (collision, _) = RobotCollision::new(model, &robot.description.collision_ignore);
-    let environment = Environment::default();
+    let environment = match file.obstacles() {
+        Ok(obstacles) => Environment::new(obstacles),
+        Err(e) => panic!("{e}"),
+    };
     let mut qp = match ChebyshevQp::new(ChebyshevSettings::default()) {
         Ok(qp) => qp,
         Err(e) => panic!("{e}"),

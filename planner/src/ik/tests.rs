@@ -18,13 +18,20 @@ fn robot() -> (LoadedRobot, RobotCollision) {
 }
 
 fn paper_targets() -> IkTargets {
+    paper().0
+}
+
+/// The paper's four-contact stance: targets (CoM from the Chebyshev QP) and its obstacles
+/// (floor, slope, board, wall).
+fn paper() -> (IkTargets, Environment) {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../environments/stances/paper-four-fixed.json");
-    let (_, stance) = load_stance_file(&path).expect("shipped stance");
+    let (file, stance) = load_stance_file(&path).expect("shipped stance");
+    let environment = Environment::new(file.obstacles().expect("valid obstacles"));
     let mut qp = ChebyshevQp::new(ChebyshevSettings::default()).expect("settings");
     let balance = qp.solve(&stance, &mut ActiveSetSolver::default(), None);
     let com = balance.solution.as_ref().expect("feasible").com_world_m;
-    IkTargets::from_stance(&stance, Some(com))
+    (IkTargets::from_stance(&stance, Some(com)), environment)
 }
 
 fn solve(
@@ -61,14 +68,16 @@ fn assert_within_limits(model: &RobotModel, q: &DVector<f64>) {
 #[test]
 fn the_paper_four_contact_stance_is_reached_collision_free() {
     let (robot, collision) = robot();
-    let targets = paper_targets();
-    let result = solve(&robot, &collision, &Environment::default(), &targets);
+    let (targets, environment) = paper();
+    assert_eq!(environment.obstacles.len(), 4);
+    let result = solve(&robot, &collision, &environment, &targets);
     println!(
-        "paper-four-fixed: {:?} after {} iterations; CoM {:.3} mm; self {:?}",
+        "paper-four-fixed: {:?} after {} iterations; CoM {:.3} mm; self {:?}; environment {:?}",
         result.status,
         result.iterations,
         result.com_error_m * 1e3,
-        result.min_self
+        result.min_self,
+        result.min_environment
     );
     for c in &result.contacts {
         println!(
@@ -87,6 +96,7 @@ fn the_paper_four_contact_stance_is_reached_collision_free() {
     }
     assert!(result.com_error_m <= 1e-3);
     assert!(result.min_self.expect("pairs").distance_m > 0.0);
+    assert!(result.min_environment.expect("obstacles").distance_m > 0.0);
 }
 
 #[test]
