@@ -90,6 +90,7 @@ fn the_paper_stance_is_reached_and_drawn() {
     assert_eq!(v["status"], "reached");
     assert_eq!(v["contacts"].as_array().unwrap().len(), 4);
     assert!(v["com_error_m"].as_f64().unwrap() <= 1e-3);
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -118,6 +119,7 @@ fn a_malformed_urdf_exits_2_naming_the_file() {
         message.contains("hrp4.urdf") && message.contains("malformed URDF"),
         "{message}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -140,6 +142,7 @@ fn a_hand_beyond_reach_exits_1_naming_the_hand() {
         text.contains("UNREACHABLE: RightHandPad: ") && text.contains("short of its target"),
         "{text}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -177,6 +180,7 @@ fn a_hand_target_inside_a_wall_is_reported_as_a_collision() {
         text.contains("COLLIDING") && text.contains("wall"),
         "{text}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -197,4 +201,5 @@ fn a_bad_obstacle_exits_2_naming_the_field() {
         "{}",
         stderr(&out)
     );
+    let _ = std::fs::remove_dir_all(&dir);
 }
