@@ -8,7 +8,7 @@
 //!   two tangential components of the rotation taking the surface normal onto the target's), the
 //!   CoM's 3;
 //! - joint limits and step bounds `max(lower − q, −step) ≤ Δq ≤ min(upper − q, step)`, and the
-//!   base's step bounds;
+//!   base's step bounds (a mimic joint has no coordinate: only its master's limits are rows);
 //! - linearised distance constraints `d + ḋ(Δv) ≥ margin` for the pairs closer than the activation
 //!   distance, `ḋ = n · (J_b(p_b) − J_a(p_a)) Δv` with the witness points `p_a`, `p_b` and the
 //!   normal `n` from `a` to `b` (an obstacle does not move). The links carrying a contact, and
