@@ -202,3 +202,55 @@ fn bad_targets_are_errors_naming_the_contact() {
     assert_eq!(e.field, "contacts[1].surface");
     assert!(e.problem.contains("Tail"));
 }
+
+/// Perturbed paper stances (contacts moved by up to 2 cm and turned by up to 0.05 rad per axis,
+/// CoM from the Chebyshev QP): every returned posture is within the joint limits, and most are
+/// reached. Pins the IK's robustness near the paper's stance.
+#[test]
+fn perturbed_paper_stances_are_mostly_reached() {
+    use crate::stance::{perturb, PerturbationRanges, SplitMix64};
+    let (robot, collision) = robot();
+    let model = &robot.model;
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../environments/stances/paper-four-fixed.json");
+    // Without the obstacles: they do not follow the perturbed contacts.
+    let (_, base) = load_stance_file(&path).expect("shipped stance");
+    let environment = Environment::default();
+    let mut rng = SplitMix64::new(3);
+    let mut qp = ChebyshevQp::new(ChebyshevSettings::default()).expect("settings");
+    let posture = robot.description.half_sitting(model);
+    let mut data = RobotData::new(model);
+    let mut ik = WholeBodyIk::new(model, IkSettings::default()).expect("settings");
+    let (mut tried, mut reached, mut iterations) = (0, 0, 0);
+    for _ in 0..40 {
+        let stance = perturb(&base, &PerturbationRanges::default(), &mut rng);
+        let balance = qp.solve(&stance, &mut ActiveSetSolver::default(), None);
+        let Some(solution) = balance
+            .solution
+            .filter(|_| balance.status == crate::balance::BalanceStatus::Feasible)
+        else {
+            continue;
+        };
+        let targets = IkTargets::from_stance(&stance, Some(solution.com_world_m));
+        let seed = seed_configuration(model, &mut data, &posture, &targets);
+        let result = ik
+            .solve(model, &collision, &environment, &targets, &seed, &posture)
+            .expect("valid");
+        assert_within_limits(model, &result.q);
+        tried += 1;
+        if result.is_reached() {
+            reached += 1;
+            iterations += result.iterations;
+        } else {
+            println!("not reached: {:?}", result.status);
+        }
+    }
+    println!(
+        "reached {reached} of {tried}, {:.1} iterations on average",
+        iterations as f64 / reached.max(1) as f64
+    );
+    assert!(
+        tried >= 30 && reached * 10 >= tried * 9,
+        "reached {reached} of {tried}"
+    );
+}
