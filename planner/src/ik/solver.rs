@@ -127,7 +127,9 @@ impl WholeBodyIk {
             })
             .collect();
         let on_contact_body = |i: usize| touching[collision.shapes()[i].body];
+        // A seed outside the joint limits starts at the nearest limit (the limit rows then hold).
         let mut q = q_seed.clone();
+        clamp_to_limits(model, &mut q);
         let mut iterations = 0;
         let mut failure = None;
         let mut warm: Vec<usize> = Vec::new();
