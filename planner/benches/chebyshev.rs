@@ -39,6 +39,12 @@ fn paper_stances(c: &mut Criterion) {
                 black_box(out.radius())
             })
         });
+        group.bench_function(BenchmarkId::new("build_rows_only", name), |b| {
+            b.iter(|| {
+                qp.build(black_box(&s));
+                black_box(qp.problem().ineq.len())
+            })
+        });
         let mut clarabel = ClarabelSolver::default();
         group.bench_function(BenchmarkId::new("clarabel", name), |b| {
             b.iter(|| {

@@ -801,3 +801,45 @@ fn warm_starts_give_the_same_answer() {
         previous = warm.active_set.clone();
     }
 }
+
+#[test]
+fn a_stance_balanced_only_at_r_zero_is_marginal_for_both_backends() {
+    // One flat foot with the CoM exactly above its front edge: the only balanced wrench has its
+    // centre of pressure on the edge, so the largest radius is exactly 0 — the vertex on which
+    // Goldfarb–Idnani codes with a `r ≥ 0` row report infeasibility (facts.md §4).
+    let foot = |com_x: f64| {
+        Stance::with_standard_gravity(
+            39.0,
+            vec![contact(
+                "RightFoot",
+                [0.0, 0.0, 0.0],
+                [0.0; 3],
+                [0.12, 0.065],
+                0.8,
+                ContactMode::Fixed,
+            )],
+            fixed_com(Point3::new(com_x, 0.0, 0.8)),
+        )
+        .unwrap()
+    };
+    let mut cheb = qp();
+    for mut solver in backends() {
+        let edge = cheb.solve(&foot(0.12), solver.as_mut(), None);
+        assert_eq!(
+            edge.status,
+            BalanceStatus::Marginal,
+            "{}: r = {:?}",
+            solver.name(),
+            edge.radius()
+        );
+        let inside = cheb.solve(&foot(0.119), solver.as_mut(), None);
+        assert_eq!(inside.status, BalanceStatus::Feasible, "{}", solver.name());
+        let outside = cheb.solve(&foot(0.121), solver.as_mut(), None);
+        assert_eq!(
+            outside.status,
+            BalanceStatus::Infeasible,
+            "{}",
+            solver.name()
+        );
+    }
+}
