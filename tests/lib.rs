@@ -11,35 +11,27 @@ pub fn workspace_root() -> PathBuf {
         .to_owned()
 }
 
-/// Path of a workspace binary built with the same profile as this test, building it if needed.
-pub fn binary(package: &str, name: &str) -> PathBuf {
+/// Path of a workspace binary built with the same profile as this test.
+///
+/// `cargo test --workspace` builds it (the planner package has integration tests, so cargo
+/// builds its binary). Building it from here instead would wait on the build-directory lock
+/// that the running `cargo test` holds.
+pub fn binary(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     // target/<profile>/deps/<test> → target/<profile>/<name>
-    let profile_dir = exe
-        .parent()
-        .and_then(|d| d.parent())
-        .expect("target/<profile>");
+    let profile_dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>");
     let path = profile_dir.join(format!("{name}{}", std::env::consts::EXE_SUFFIX));
-    if !path.exists() {
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned());
-        let mut cmd = Command::new(cargo);
-        cmd.current_dir(workspace_root())
-            .args(["build", "-q", "-p", package, "--bin", name]);
-        if profile_dir.file_name().is_some_and(|p| p == "release") {
-            cmd.arg("--release");
-        }
-        let status = cmd.status().expect("run cargo build");
-        assert!(
-            status.success(),
-            "cargo build -p {package} --bin {name} failed"
-        );
-    }
+    assert!(
+        path.exists(),
+        "{} is missing: run these tests with `cargo test --workspace`, which builds it",
+        path.display()
+    );
     path
 }
 
 /// Runs `planner` with `args` from the workspace root.
 pub fn planner(args: &[&str]) -> Output {
-    Command::new(binary("planner", "planner"))
+    Command::new(binary("planner"))
         .current_dir(workspace_root())
         .args(args)
         .output()
