@@ -55,12 +55,8 @@ impl VariableLayout {
     }
 
     /// Number of variables, `4 + 6 l`.
-    pub fn len(&self) -> usize {
+    pub fn num_variables(&self) -> usize {
         4 + 6 * self.contacts
-    }
-
-    pub fn is_empty(&self) -> bool {
-        false
     }
 }
 
@@ -119,7 +115,7 @@ impl ChebyshevQp {
             contacts: contacts.len(),
         };
         self.layout = layout;
-        let n = layout.len();
+        let n = layout.num_variables();
         let r_col = layout.radius();
         let s = &self.settings;
         let weight_n = stance.weight_n();
@@ -317,7 +313,7 @@ impl ChebyshevQp {
         out.active_set.clear();
         out.limiting.clear();
         let status = qp.status();
-        let finite = qp.x.iter().all(|v| v.is_finite()) && qp.x.len() == self.layout.len();
+        let finite = qp.x.iter().all(|v| v.is_finite()) && qp.x.len() == self.layout.num_variables();
         if status == QpStatus::Infeasible {
             out.status = BalanceStatus::Infeasible;
             out.solution = None;
@@ -408,7 +404,7 @@ impl ChebyshevQp {
     /// inequality `max_j (G̃_j W̃ + ξ_j r − h̃_j)`, in weight units. Used by tests and validators.
     pub fn max_margin_violation(&self) -> f64 {
         let x = &self.qp_solution.x;
-        if x.len() != self.layout.len() {
+        if x.len() != self.layout.num_variables() {
             return f64::INFINITY;
         }
         (0..self.problem.ineq.len())
