@@ -1,8 +1,8 @@
 //! Collision geometry of the robot and its queries: robot–environment and self distances.
 //!
 //! Every URDF collision primitive becomes a parry3d shape attached to its body ([`RobotShape`]);
-//! mesh primitives are skipped with a warning (no mesh loader yet: the loader already marks
-//! them `needs_convex_hull`). Distances are signed (penetration negative) and come with the
+//! a collision mesh the loader read becomes its convex hull ([`Geometry::ConvexHull`]); a mesh
+//! it could not read (and had no fallback for) is skipped with a warning. Distances are signed (penetration negative) and come with the
 //! witness points and the normal, so a caller can linearise them
 //! (`ḋ = n · (v_b(p_b) − v_a(p_a))`).
 //!
@@ -19,6 +19,7 @@ mod glam_convert;
 mod separation;
 
 pub use environment::{Environment, Obstacle};
+pub(crate) use geometry::convex_hull_vertices;
 pub use geometry::{CollisionGeometry, ShapeKind};
 pub use separation::{separation, Separation};
 
@@ -109,13 +110,16 @@ impl RobotCollision {
                         radius_m: *radius_m,
                         length_m: *length_m,
                     },
+                    Geometry::ConvexHull { vertices_m, .. } => ShapeKind::ConvexPolyhedron {
+                        points_m: vertices_m.clone(),
+                    },
                     Geometry::Mesh { path, .. } => {
-                        warnings.push(LoadWarning {
-                            element: format!("link `{}`", c.link),
-                            message: format!(
-                                "collision mesh `{path}` is not loaded: the link has no collision shape from it"
+                        warnings.push(LoadWarning::new(
+                            format!("link `{}`", c.link),
+                            format!(
+                                "collision mesh `{path}` was not converted (see the loader's warning): the link has no collision shape from it"
                             ),
-                        });
+                        ));
                         continue;
                     }
                 };
@@ -126,10 +130,10 @@ impl RobotCollision {
                         pose_body_shape: c.pose_body_shape,
                         geometry,
                     }),
-                    Err(message) => warnings.push(LoadWarning {
-                        element: format!("link `{}`", c.link),
-                        message: format!("collision shape skipped: {message}"),
-                    }),
+                    Err(message) => warnings.push(LoadWarning::new(
+                        format!("link `{}`", c.link),
+                        format!("collision shape skipped: {message}"),
+                    )),
                 }
             }
         }

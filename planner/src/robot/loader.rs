@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix3, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
 
+use super::collision::convex_hull_vertices;
 use super::error::RobotError;
+use super::mesh::{read_mesh_vertices, resolve_mesh_path, MeshError};
 use super::model::{
     Body, CollisionShape, Frame, FrameKind, Geometry, Joint, JointLimits, JointType, Mimic,
     RobotModel,
@@ -35,6 +37,19 @@ pub struct LoadWarning {
     /// The URDF element concerned, e.g. ``link `head` ``.
     pub element: String,
     pub message: String,
+    /// For a collision mesh that was not converted: the typed cause (also in `message`).
+    pub mesh_error: Option<MeshError>,
+}
+
+impl LoadWarning {
+    /// A warning without a typed cause.
+    pub fn new(element: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            element: element.into(),
+            message: message.into(),
+            mesh_error: None,
+        }
+    }
 }
 
 impl fmt::Display for LoadWarning {
@@ -59,7 +74,8 @@ pub fn load_urdf_file(path: &Path, options: &LoadOptions) -> Result<LoadedModel,
     load_urdf_str(&xml, path, options)
 }
 
-/// Builds the model of a URDF given as text; `file` is only used in messages.
+/// Builds the model of a URDF given as text; `file` names it in messages, and relative collision
+/// mesh paths are resolved against its folder ([`crate::robot::mesh`]).
 pub fn load_urdf_str(
     xml: &str,
     file: &Path,
@@ -269,15 +285,15 @@ impl<'a> Builder<'a> {
         );
         if m == 0.0 {
             if rotational_principal.norm() > 0.0 {
-                self.warnings.push(LoadWarning {
+                self.warnings.push(LoadWarning::new(
                     element,
-                    message: "zero mass with a non-zero inertia: the inertia is ignored".into(),
-                });
+                    "zero mass with a non-zero inertia: the inertia is ignored",
+                ));
             } else if starts_body {
-                self.warnings.push(LoadWarning {
-                    element: format!("link `{}`", link.name),
-                    message: "no inertial (or zero mass): treated as a massless body".into(),
-                });
+                self.warnings.push(LoadWarning::new(
+                    format!("link `{}`", link.name),
+                    "no inertial (or zero mass): treated as a massless body",
+                ));
             }
             return Ok(Inertia::ZERO);
         }
@@ -292,10 +308,10 @@ impl<'a> Builder<'a> {
         let (a, b, c) = (eig[0], eig[1], eig[2]);
         let tol = 1e-9 * scale;
         if a + b < c - tol || a + c < b - tol || b + c < a - tol {
-            self.warnings.push(LoadWarning {
-                element: element.clone(),
-                message: format!("principal moments {eig:?} violate the triangle inequality"),
-            });
+            self.warnings.push(LoadWarning::new(
+                element.clone(),
+                format!("principal moments {eig:?} violate the triangle inequality"),
+            ));
         }
         let rot = *pose.rotation.to_rotation_matrix().matrix();
         Ok(Inertia::from_com(
@@ -305,52 +321,125 @@ impl<'a> Builder<'a> {
         ))
     }
 
-    fn link_collisions(
+    /// A URDF geometry as ours; a mesh is returned unconverted ([`Geometry::Mesh`]).
+    fn geometry(&self, element: &str, g: &urdf_rs::Geometry) -> Result<Geometry, RobotError> {
+        let positive = |field: &'static str, v: f64| -> Result<f64, RobotError> {
+            self.finite(element, field, &[v])?;
+            if v < 0.0 {
+                return Err(self.err_invalid(element.to_string(), format!("negative {field} {v}")));
+            }
+            Ok(v)
+        };
+        Ok(match g {
+            urdf_rs::Geometry::Box { size } => {
+                for &s in size.0.iter() {
+                    positive("box size", s)?;
+                }
+                Geometry::Box {
+                    half_extents_m: Vector3::from(size.0) * 0.5,
+                }
+            }
+            urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+                radius_m: positive("radius", *radius)?,
+                length_m: positive("length", *length)?,
+            },
+            urdf_rs::Geometry::Capsule { radius, length } => Geometry::Capsule {
+                radius_m: positive("radius", *radius)?,
+                length_m: positive("length", *length)?,
+            },
+            urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere {
+                radius_m: positive("radius", *radius)?,
+            },
+            urdf_rs::Geometry::Mesh { filename, scale } => {
+                let scale = scale.map(|s| s.0).unwrap_or([1.0, 1.0, 1.0]);
+                self.finite(element, "mesh scale", &scale)?;
+                Geometry::Mesh {
+                    path: filename.clone(),
+                    scale: Vector3::from(scale),
+                    needs_convex_hull: true,
+                }
+            }
+        })
+    }
+
+    /// The convex hull of a mesh file named in the URDF (resolved against the URDF's folder, see
+    /// [`crate::robot::mesh`]). On failure, the resolved path (when there is one) and the cause.
+    fn mesh_hull(
         &self,
+        filename: &str,
+        scale: &Vector3<f64>,
+    ) -> Result<Geometry, (Option<PathBuf>, MeshError)> {
+        let path = resolve_mesh_path(filename, &self.file).map_err(|e| (None, e))?;
+        let points = read_mesh_vertices(&path, scale).map_err(|e| (Some(path.clone()), e))?;
+        let count = points.len();
+        let vertices_m =
+            convex_hull_vertices(&points).ok_or((Some(path), MeshError::Degenerate { count }))?;
+        Ok(Geometry::ConvexHull {
+            mesh: filename.to_string(),
+            vertices_m,
+        })
+    }
+
+    /// Fallback for a collision mesh that could not be read: the first of the link's visuals that is a
+    /// valid primitive or a mesh that reads, at the visual's origin; its description for the warning.
+    fn visual_fallback(&self, link: &urdf_rs::Link) -> Option<(Isometry3<f64>, Geometry, String)> {
+        link.visual.iter().enumerate().find_map(|(k, v)| {
+            let element = format!("link `{}` visual {}", link.name, k);
+            let pose = self.pose(&element, &v.origin).ok()?;
+            let geometry = match self.geometry(&element, &v.geometry).ok()? {
+                Geometry::Mesh { path, scale, .. } => self.mesh_hull(&path, &scale).ok()?,
+                primitive => primitive,
+            };
+            let kind = match &geometry {
+                Geometry::Box { .. } => "box",
+                Geometry::Cylinder { .. } => "cylinder",
+                Geometry::Sphere { .. } => "sphere",
+                Geometry::Capsule { .. } => "capsule",
+                Geometry::ConvexHull { .. } | Geometry::Mesh { .. } => "mesh's convex hull",
+            };
+            Some((pose, geometry, format!("visual {k} ({kind})")))
+        })
+    }
+
+    /// Collision shapes of a link in the body frame. A mesh becomes its convex hull; a mesh that
+    /// cannot be read gives a warning and the visual fallback, or stays an unconverted
+    /// [`Geometry::Mesh`] (no collision shape) when there is none.
+    fn link_collisions(
+        &mut self,
         link: &urdf_rs::Link,
         pose_body_link: &Isometry3<f64>,
     ) -> Result<Vec<CollisionShape>, RobotError> {
         let mut shapes = Vec::with_capacity(link.collision.len());
         for (k, c) in link.collision.iter().enumerate() {
             let element = format!("link `{}` collision {}", link.name, k);
-            let pose = self.pose(&element, &c.origin)?;
-            let positive = |field: &'static str, v: f64| -> Result<f64, RobotError> {
-                self.finite(&element, field, &[v])?;
-                if v < 0.0 {
-                    return Err(self.err_invalid(element.clone(), format!("negative {field} {v}")));
-                }
-                Ok(v)
-            };
-            let geometry = match &c.geometry {
-                urdf_rs::Geometry::Box { size } => {
-                    for &s in size.0.iter() {
-                        positive("box size", s)?;
-                    }
-                    Geometry::Box {
-                        half_extents_m: Vector3::from(size.0) * 0.5,
-                    }
-                }
-                urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
-                    radius_m: positive("radius", *radius)?,
-                    length_m: positive("length", *length)?,
-                },
-                urdf_rs::Geometry::Capsule { radius, length } => Geometry::Capsule {
-                    radius_m: positive("radius", *radius)?,
-                    length_m: positive("length", *length)?,
-                },
-                urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere {
-                    radius_m: positive("radius", *radius)?,
-                },
-                urdf_rs::Geometry::Mesh { filename, scale } => {
-                    let scale = scale.map(|s| s.0).unwrap_or([1.0, 1.0, 1.0]);
-                    self.finite(&element, "mesh scale", &scale)?;
-                    Geometry::Mesh {
-                        path: filename.clone(),
-                        scale: Vector3::from(scale),
-                        needs_convex_hull: true,
+            let mut pose = self.pose(&element, &c.origin)?;
+            let mut geometry = self.geometry(&element, &c.geometry)?;
+            if let Geometry::Mesh { path, scale, .. } = &geometry {
+                match self.mesh_hull(path, scale) {
+                    Ok(hull) => geometry = hull,
+                    Err((resolved, error)) => {
+                        let resolved = resolved
+                            .map(|p| format!(" ({})", p.display()))
+                            .unwrap_or_default();
+                        let mut message = format!("collision mesh `{path}`{resolved}: {error}; ");
+                        match self.visual_fallback(link) {
+                            Some((pose_visual, fallback, what)) => {
+                                message.push_str(&format!("using the link's {what} instead"));
+                                pose = pose_visual;
+                                geometry = fallback;
+                            }
+                            None => message.push_str(
+                                "no usable visual: the link has no collision shape from it",
+                            ),
+                        }
+                        self.warnings.push(LoadWarning {
+                            element: element.clone(),
+                            message,
+                            mesh_error: Some(error),
+                        });
                     }
                 }
-            };
+            }
             shapes.push(CollisionShape {
                 link: link.name.clone(),
                 pose_body_shape: pose_body_link * pose,
@@ -409,10 +498,10 @@ impl<'a> Builder<'a> {
             if l.velocity > 0.0 {
                 limits.velocity = l.velocity;
             } else {
-                self.warnings.push(LoadWarning {
-                    element: element.clone(),
-                    message: "no positive velocity limit: treated as unlimited".into(),
-                });
+                self.warnings.push(LoadWarning::new(
+                    element.clone(),
+                    "no positive velocity limit: treated as unlimited",
+                ));
             }
             if l.effort > 0.0 {
                 limits.effort = l.effort;
@@ -869,7 +958,11 @@ mod tests {
             </link></robot>"#;
         let loaded = load(xml).expect("loads");
         assert_eq!(loaded.model.total_mass_kg(), 0.0);
-        assert_eq!(loaded.warnings.len(), 1);
+        // One for the inertial, one for the mesh file that is not there.
+        assert_eq!(loaded.warnings.len(), 2, "{:?}", loaded.warnings);
+        assert!(loaded.warnings[1]
+            .to_string()
+            .contains("package `x` not found"));
         assert_eq!(loaded.warnings[0].element, "link `a`");
         assert!(loaded.model.has_mesh_collisions());
         match &loaded.model.bodies()[0].collisions[0].geometry {

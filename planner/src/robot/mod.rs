@@ -13,6 +13,7 @@ pub mod error;
 pub mod fk;
 pub mod jacobian;
 pub mod loader;
+pub mod mesh;
 pub mod model;
 pub mod rnea;
 pub mod spatial;

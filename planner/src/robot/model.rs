@@ -13,7 +13,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 
 use super::spatial::Inertia;
 
@@ -112,7 +112,15 @@ pub enum Geometry {
         radius_m: f64,
         length_m: f64,
     },
-    /// A mesh file, kept as given; `needs_convex_hull` marks it for the conversion a later stage does.
+    /// The convex hull of a collision mesh file (see [`crate::robot::mesh`]): its vertices in the
+    /// shape frame, the URDF `scale` applied. `mesh` is the URDF `filename`, as written.
+    ConvexHull {
+        mesh: String,
+        vertices_m: Vec<Point3<f64>>,
+    },
+    /// A mesh file the loader could not read (missing, unsupported format, malformed: see its
+    /// warning) and found no fallback for; kept as given, it has no collision shape.
+    /// `needs_convex_hull` is always true for such a mesh.
     Mesh {
         path: String,
         scale: Vector3<f64>,
@@ -286,7 +294,7 @@ impl RobotModel {
         self.bodies.iter().map(|b| b.inertia.mass_kg).sum()
     }
 
-    /// Whether any collision shape is a mesh still to be converted to a convex hull.
+    /// Whether any collision shape is a mesh that could not be converted to a convex hull.
     pub fn has_mesh_collisions(&self) -> bool {
         self.bodies.iter().flat_map(|b| &b.collisions).any(|c| {
             matches!(

@@ -6,9 +6,9 @@
 use std::f64::consts::FRAC_PI_2;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use parry3d::shape::SharedShape;
+use parry3d::shape::{ConvexPolyhedron, SharedShape};
 
-use super::glam_convert::{to_pose, to_vector};
+use super::glam_convert::{from_point, to_pose, to_vector};
 
 /// The kinds of convex geometry we collide, with their dimensions in the shape frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -81,6 +81,19 @@ fn spans_volume(points: &[Point3<f64>]) -> bool {
     let normal = normal / normal.norm().max(1e-300);
     let (d3, _) = farthest(&|p| (p - p0).dot(&normal).abs());
     d1 > 1e-3 && d2 > 1e-3 && d3 > 1e-3
+}
+
+/// The vertices of the convex hull of `points` (parry's hull; interior and duplicate points
+/// dropped), or `None` when the points span no volume. Never panics.
+pub(crate) fn convex_hull_vertices(points: &[Point3<f64>]) -> Option<Vec<Point3<f64>>> {
+    if points.iter().any(|p| !p.iter().all(|v| v.is_finite())) || !spans_volume(points) {
+        return None;
+    }
+    let points: Vec<_> = points.iter().map(|p| to_vector(&p.coords)).collect();
+    // parry's hull reports degenerate input as `None`; the unwind guard is a second line of
+    // defence so that no mesh file can abort the loader.
+    let hull = std::panic::catch_unwind(|| ConvexPolyhedron::from_convex_hull(&points)).ok()??;
+    Some(hull.points().iter().map(|&v| from_point(v)).collect())
 }
 
 impl CollisionGeometry {
