@@ -1,8 +1,8 @@
 //! Where a URDF mesh `filename` points to: a plain path, a `file://` URL or a `package://` URL.
 //!
 //! - A plain path is relative to the folder of the URDF file (absolute paths are kept).
-//! - `file:///abs/path` is an absolute path; `file://rel/path` is taken relative to the URDF's
-//!   folder. `%XX` escapes are decoded.
+//! - `file:///abs/path` (or `file://localhost/abs/path`, RFC 8089 §2) is an absolute path;
+//!   `file://rel/path` is taken relative to the URDF's folder. `%XX` escapes are decoded.
 //! - `package://NAME/rest` is `DIR/rest` for the first folder `DIR` named `NAME` found by
 //!   1. walking up from the URDF's folder: the folder itself or an ancestor named `NAME`, or a
 //!      child `NAME` of one of them (so `pkg/urdf/robot.urdf` finds `pkg/meshes/...` as
@@ -39,6 +39,9 @@ pub fn resolve_mesh_path(filename: &str, urdf_file: &Path) -> Result<PathBuf, Me
             });
     }
     if let Some(rest) = filename.strip_prefix("file://") {
+        let rest = rest
+            .strip_prefix("localhost/")
+            .map_or(rest, |abs| &rest[rest.len() - abs.len() - 1..]);
         let path = PathBuf::from(percent_decode(rest));
         return Ok(if path.is_absolute() {
             path
@@ -132,6 +135,10 @@ mod tests {
         assert_eq!(
             resolve_mesh_path("file:///abs/my%20mesh.stl", urdf).expect("url"),
             PathBuf::from("/abs/my mesh.stl")
+        );
+        assert_eq!(
+            resolve_mesh_path("file://localhost/abs/a.stl", urdf).expect("localhost"),
+            PathBuf::from("/abs/a.stl")
         );
         assert_eq!(
             resolve_mesh_path("file://rel.obj", Path::new("r.urdf")).expect("relative url"),
