@@ -64,40 +64,26 @@ fn ours() -> LoadedRobot {
     }
 }
 
-/// SplitMix64, so that the configurations are the same on every run.
-struct Rng(u64);
-
-impl Rng {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
-}
+/// The crate's seeded generator (SplitMix64), so the configurations are the same on every run.
+use planner::stance::SplitMix64 as Rng;
 
 /// A configuration with every actuated joint uniform within its limits and a random base pose.
 fn random_configuration(model: &RobotModel, rng: &mut Rng) -> DVector<f64> {
     let mut q = DVector::zeros(model.nq());
     for j in model.actuated_joints() {
         let (lo, hi) = (j.limits.lower.max(-3.0), j.limits.upper.min(3.0));
-        q[j.idx_q] = rng.uniform(lo, hi);
+        q[j.idx_q] = rng.range(lo, hi);
     }
     let axis = Vector3::new(
-        rng.uniform(-1.0, 1.0),
-        rng.uniform(-1.0, 1.0),
-        rng.uniform(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
     );
     let base = Isometry3::from_parts(
         Translation3::new(
-            rng.uniform(-1.0, 1.0),
-            rng.uniform(-1.0, 1.0),
-            rng.uniform(0.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(0.0, 1.0),
         ),
         UnitQuaternion::from_scaled_axis(axis * 1.5),
     );
@@ -443,7 +429,7 @@ fn link_poses_and_jacobians_agree_with_rapier_multibody() {
     ));
 
     let mut configurations = vec![robot.description.half_sitting(model)];
-    let mut rng = Rng(2026);
+    let mut rng = Rng::new(2026);
     configurations.extend((0..4).map(|_| random_configuration(model, &mut rng)));
     let (mut e_pos, mut e_ang, mut e_jac) = (0.0f64, 0.0f64, 0.0f64);
     for q in &configurations {

@@ -313,7 +313,8 @@ impl ChebyshevQp {
         out.active_set.clear();
         out.limiting.clear();
         let status = qp.status();
-        let finite = qp.x.iter().all(|v| v.is_finite()) && qp.x.len() == self.layout.num_variables();
+        let finite =
+            qp.x.iter().all(|v| v.is_finite()) && qp.x.len() == self.layout.num_variables();
         if status == QpStatus::Infeasible {
             out.status = BalanceStatus::Infeasible;
             out.solution = None;

@@ -21,35 +21,16 @@ pub fn hrp4() -> LoadedRobot {
     }
 }
 
-/// SplitMix64: deterministic, seedable, good enough for test configurations.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
+/// The crate's seeded generator (SplitMix64).
+pub use crate::stance::SplitMix64 as Rng;
 
 /// A random configuration: base anywhere near the origin with any orientation, joints in [−1, 1] rad.
 pub fn random_configuration(model: &RobotModel, rng: &mut Rng) -> DVector<f64> {
-    let mut q = DVector::from_fn(model.nq(), |_, _| rng.uniform(-1.0, 1.0));
+    let mut q = DVector::from_fn(model.nq(), |_, _| rng.range(-1.0, 1.0));
     let axis = Vector3::new(
-        rng.uniform(-1.0, 1.0),
-        rng.uniform(-1.0, 1.0),
-        rng.uniform(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
     );
     let pose = nalgebra::Isometry3::from_parts(
         nalgebra::Translation3::new(q[0], q[1], q[2]),
@@ -60,5 +41,5 @@ pub fn random_configuration(model: &RobotModel, rng: &mut Rng) -> DVector<f64> {
 }
 
 pub fn random_vector(n: usize, rng: &mut Rng) -> DVector<f64> {
-    DVector::from_fn(n, |_, _| rng.uniform(-1.0, 1.0))
+    DVector::from_fn(n, |_, _| rng.range(-1.0, 1.0))
 }

@@ -29,6 +29,11 @@ impl SplitMix64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 
+    /// Uniform in `[lo, hi)`.
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+
     /// Uniform in `[-a, a)`.
     pub fn symmetric(&mut self, a: f64) -> f64 {
         (2.0 * self.uniform() - 1.0) * a
