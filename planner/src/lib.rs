@@ -8,8 +8,10 @@ pub mod balance;
 pub mod contact;
 pub mod error;
 pub mod ik;
+pub mod json_file;
 pub mod qp;
 pub mod robot;
+pub mod scenario;
 pub mod stance;
 
 pub use error::{Error, InvalidValue};

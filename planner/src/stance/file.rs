@@ -34,6 +34,7 @@ use crate::contact::{
     SlidingMotion,
 };
 use crate::error::{finite, Error, InvalidValue};
+use crate::json_file::{parse_json, read_text};
 use crate::robot::collision::Obstacle;
 
 /// The stance file as written on disk.
@@ -55,7 +56,7 @@ pub struct StanceFile {
 }
 
 /// An obstacle box: centre, orientation (`R = Rz(yaw)·Ry(pitch)·Rx(roll)`) and half-extents.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ObstacleFile {
     pub name: String,
@@ -130,7 +131,8 @@ pub struct ContactFile {
     pub mode: ModeFile,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// Bounds on a contact's normal force, N: `min ≤ f_n ≤ max` (`max` absent: unbounded above).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NormalForceFile {
     #[serde(default)]
@@ -157,7 +159,8 @@ fn point(field: &str, v: [f64; 3]) -> Result<Point3<f64>, InvalidValue> {
 }
 
 impl ContactFile {
-    fn to_contact(&self) -> Result<Contact, InvalidValue> {
+    /// The validated contact, or the field (relative to the contact) that is invalid.
+    pub fn to_contact(&self) -> Result<Contact, InvalidValue> {
         let position = point("position_world_m", self.position_world_m)?;
         for (axis, x) in self.rpy_world_rad.iter().enumerate() {
             finite(&format!("rpy_world_rad[{axis}]"), *x)?;
@@ -318,18 +321,7 @@ impl StanceFile {
 
 /// Parses and validates a stance from JSON text; `file` is only used in messages.
 pub fn parse_stance_json(text: &str, file: &Path) -> Result<(StanceFile, Stance), Error> {
-    let mut de = serde_json::Deserializer::from_str(text);
-    let parsed: StanceFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-        let field = e.path().to_string();
-        let inner = e.into_inner();
-        Error::Parse {
-            file: file.to_owned(),
-            field,
-            line: inner.line(),
-            column: inner.column(),
-            problem: strip_position(&inner.to_string()),
-        }
-    })?;
+    let parsed: StanceFile = parse_json(text, file)?;
     let stance = parsed.to_stance().map_err(|source| Error::Invalid {
         file: file.to_owned(),
         source,
@@ -337,21 +329,9 @@ pub fn parse_stance_json(text: &str, file: &Path) -> Result<(StanceFile, Stance)
     Ok((parsed, stance))
 }
 
-/// serde_json appends " at line L column C"; we print the position in front instead.
-fn strip_position(message: &str) -> String {
-    match message.rfind(" at line ") {
-        Some(i) => message[..i].to_owned(),
-        None => message.to_owned(),
-    }
-}
-
 /// Reads, parses and validates a stance file.
 pub fn load_stance_file(path: &Path) -> Result<(StanceFile, Stance), Error> {
-    let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
-        file: path.to_owned(),
-        source,
-    })?;
-    parse_stance_json(&text, path)
+    parse_stance_json(&read_text(path)?, path)
 }
 
 #[cfg(test)]

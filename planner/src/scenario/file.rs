@@ -1,0 +1,298 @@
+//! The scenario file: robot, surfaces, obstacles, start stance and goal, loaded with errors that
+//! name the file, line, column and field.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::goal::{GoalStepFile, TaskFile};
+use super::surface::{surfaces_from_files, Surface, SurfaceFile};
+use crate::error::{finite, Error, InvalidValue};
+use crate::json_file::{parse_json, read_text};
+use crate::robot::collision::Obstacle;
+use crate::stance::{ComFile, ContactFile, ObstacleFile, Stance, StanceFile};
+
+/// Value of the `format` field of scenario files.
+pub const SCENARIO_FORMAT: &str = "multicontact.scenario/1";
+
+/// The scenario file as written on disk.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Always [`SCENARIO_FORMAT`].
+    pub format: String,
+    pub name: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub description: Option<String>,
+    /// Robot directory (holding one `*.robot.json`), relative to the scenario file's folder.
+    pub robot: String,
+    pub mass_kg: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity_world_mps2: Option<[f64; 3]>,
+    pub surfaces: Vec<SurfaceFile>,
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleFile>,
+    pub start: StartFile,
+    pub goal: Vec<GoalStepFile>,
+}
+
+/// The start stance: the stance file's CoM and contacts, each contact on a named surface.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartFile {
+    pub com: ComFile,
+    pub contacts: Vec<StartContactFile>,
+}
+
+/// A start contact: the surface it lies on, and the contact as in a stance file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartContactFile {
+    pub surface: String,
+    pub contact: ContactFile,
+}
+
+/// A loaded, validated scenario.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    pub file: ScenarioFile,
+    /// The robot directory, resolved against the scenario file's folder.
+    pub robot_dir: PathBuf,
+    pub surfaces: Vec<Surface>,
+    pub obstacles: Vec<Obstacle>,
+    pub start: Stance,
+}
+
+impl ScenarioFile {
+    fn stance_file(&self) -> StanceFile {
+        StanceFile {
+            description: None,
+            mass_kg: self.mass_kg,
+            gravity_world_mps2: self.gravity_world_mps2.unwrap_or([
+                0.0,
+                0.0,
+                -crate::stance::STANDARD_GRAVITY_MPS2,
+            ]),
+            com: self.start.com.clone(),
+            contacts: self
+                .start
+                .contacts
+                .iter()
+                .map(|c| c.contact.clone())
+                .collect(),
+            obstacles: self.obstacles.clone(),
+        }
+    }
+
+    /// Validates everything that ties the fields together; `dir` resolves the robot path.
+    pub fn validate(self, dir: &Path) -> Result<Scenario, InvalidValue> {
+        if self.format != SCENARIO_FORMAT {
+            return Err(InvalidValue::new(
+                "format",
+                format!("expected \"{SCENARIO_FORMAT}\", got \"{}\"", self.format),
+            ));
+        }
+        if self.robot.trim().is_empty() {
+            return Err(InvalidValue::new("robot", "must name a robot directory"));
+        }
+        let surfaces = surfaces_from_files(&self.surfaces)?;
+        let stance_file = self.stance_file();
+        let obstacles = stance_file.obstacles()?;
+        let start = stance_file.to_stance().map_err(|e| {
+            // The stance's `contacts[i]` is the scenario's `start.contacts[i].contact`.
+            match e.field.strip_prefix("contacts[") {
+                Some(rest) => match rest.split_once(']') {
+                    Some((i, tail)) => {
+                        InvalidValue::new(format!("start.contacts[{i}].contact{tail}"), e.problem)
+                    }
+                    None => e,
+                },
+                None if e.field.starts_with("com") => e.within("start"),
+                None => e,
+            }
+        })?;
+        let surface = |field: &str, name: &str| -> Result<&Surface, InvalidValue> {
+            surfaces
+                .iter()
+                .find(|s| s.name == name)
+                .ok_or_else(|| InvalidValue::new(field, format!("no surface is named `{name}`")))
+        };
+        for (i, (c, contact)) in self.start.contacts.iter().zip(start.contacts()).enumerate() {
+            let field = format!("start.contacts[{i}]");
+            let s = surface(&format!("{field}.surface"), &c.surface)?;
+            if !s.allows(&contact.limb) {
+                return Err(InvalidValue::new(
+                    format!("{field}.contact.limb"),
+                    format!("`{}` may not touch surface `{}`", contact.limb, s.name),
+                ));
+            }
+            let he = [contact.half_extents.x_m(), contact.half_extents.y_m()];
+            s.check_patch(&contact.pose_world_surface, he)
+                .map_err(|off| {
+                    InvalidValue::new(
+                        format!("{field}.contact.position_world_m"),
+                        format!("not on surface `{}`: {off}", s.name),
+                    )
+                })?;
+        }
+        if self.goal.is_empty() {
+            return Err(InvalidValue::new("goal", "must hold at least one step"));
+        }
+        for (i, step) in self.goal.iter().enumerate() {
+            let field = format!("goal[{i}]");
+            if step.tasks.is_empty() {
+                return Err(InvalidValue::new(
+                    format!("{field}.tasks"),
+                    "must hold at least one task",
+                ));
+            }
+            for (j, task) in step.tasks.iter().enumerate() {
+                validate_task(task, &surfaces)
+                    .map_err(|e| e.within(&format!("{field}.tasks[{j}]")))?;
+            }
+        }
+        Ok(Scenario {
+            robot_dir: dir.join(&self.robot),
+            file: self,
+            surfaces,
+            obstacles,
+            start,
+        })
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), InvalidValue> {
+    if finite(field, v)? <= 0.0 {
+        return Err(InvalidValue::new(field, format!("must be > 0, got {v}")));
+    }
+    Ok(())
+}
+
+fn validate_task(task: &TaskFile, surfaces: &[Surface]) -> Result<(), InvalidValue> {
+    let on = |variant: &str, name: &str, limb: &str| -> Result<(), InvalidValue> {
+        let s = surfaces.iter().find(|s| s.name == name).ok_or_else(|| {
+            InvalidValue::new(
+                format!("{variant}.surface"),
+                format!("no surface is named `{name}`"),
+            )
+        })?;
+        if !s.allows(limb) {
+            return Err(InvalidValue::new(
+                format!("{variant}.limb"),
+                format!("`{limb}` may not touch surface `{name}`"),
+            ));
+        }
+        Ok(())
+    };
+    match task {
+        TaskFile::Stance { com, contacts } => {
+            let stance = StanceFile {
+                description: None,
+                mass_kg: 1.0,
+                gravity_world_mps2: [0.0, 0.0, -1.0],
+                com: com.clone(),
+                contacts: contacts.clone(),
+                obstacles: Vec::new(),
+            };
+            stance
+                .to_stance()
+                .map(|_| ())
+                .map_err(|e| e.within("stance"))
+        }
+        TaskFile::Place(p) => {
+            on("place", &p.surface, &p.limb)?;
+            let s = surfaces
+                .iter()
+                .find(|s| s.name == p.surface)
+                .ok_or_else(|| InvalidValue::new("place.surface", "unknown surface"))?;
+            for (axis, x) in p.position_world_m.iter().enumerate() {
+                finite(&format!("place.position_world_m[{axis}]"), *x)?;
+            }
+            let pose = Isometry3::from_parts(
+                Translation3::from(Vector3::from(p.position_world_m)),
+                s.pose_world_surface.rotation
+                    * UnitQuaternion::from_euler_angles(0.0, 0.0, p.yaw_surface_rad),
+            );
+            // A point patch: the placement's centre must be on the surface.
+            s.check_patch(&pose, [1e-9, 1e-9]).map_err(|off| {
+                InvalidValue::new(
+                    "place.position_world_m",
+                    format!("not on surface `{}`: {off}", s.name),
+                )
+            })?;
+            positive("place.normal_force_n", p.normal_force_n)?;
+            if let Some(v) = p.approach_speed_mps {
+                positive("place.approach_speed_mps", v)?;
+            }
+            if let Some(d) = p.duration_s {
+                positive("place.duration_s", d)?;
+            }
+            if !(p.tolerance_m.is_finite() && p.tolerance_m >= 0.0) {
+                return Err(InvalidValue::new("place.tolerance_m", "must be ≥ 0 m"));
+            }
+            Ok(())
+        }
+        TaskFile::Release { limb } => {
+            if limb.trim().is_empty() {
+                return Err(InvalidValue::new("release.limb", "must not be empty"));
+            }
+            Ok(())
+        }
+        TaskFile::WipeCircle(w) => {
+            on("wipe_circle", &w.surface, &w.limb)?;
+            positive("wipe_circle.radius_m", w.radius_m)?;
+            positive("wipe_circle.normal_force_n", w.normal_force_n)?;
+            positive("wipe_circle.period_s", w.period_s)?;
+            if w.turns == 0 {
+                return Err(InvalidValue::new("wipe_circle.turns", "must be ≥ 1"));
+            }
+            Ok(())
+        }
+        TaskFile::Slide(s) => {
+            for (axis, x) in s.displacement_local_m.iter().enumerate() {
+                finite(&format!("slide.displacement_local_m[{axis}]"), *x)?;
+            }
+            positive("slide.normal_force_n", s.normal_force_n)?;
+            positive("slide.duration_s", s.duration_s)
+        }
+        TaskFile::ComRegion {
+            min_world_m,
+            max_world_m,
+        } => {
+            for axis in 0..3 {
+                finite(
+                    &format!("com_region.min_world_m[{axis}]"),
+                    min_world_m[axis],
+                )?;
+                finite(
+                    &format!("com_region.max_world_m[{axis}]"),
+                    max_world_m[axis],
+                )?;
+                if min_world_m[axis] > max_world_m[axis] {
+                    return Err(InvalidValue::new(
+                        format!("com_region.max_world_m[{axis}]"),
+                        "the region is empty: max < min",
+                    ));
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Parses and validates a scenario from JSON text; `file` names it in messages and its folder
+/// resolves the robot path.
+pub fn parse_scenario_json(text: &str, file: &Path) -> Result<Scenario, Error> {
+    let parsed: ScenarioFile = parse_json(text, file)?;
+    let dir = file.parent().unwrap_or(Path::new("."));
+    parsed.validate(dir).map_err(|source| Error::Invalid {
+        file: file.to_owned(),
+        source,
+    })
+}
+
+/// Reads, parses and validates a scenario file.
+pub fn load_scenario_file(path: &Path) -> Result<Scenario, Error> {
+    parse_scenario_json(&read_text(path)?, path)
+}
