@@ -9,6 +9,7 @@ pub mod contact;
 pub mod error;
 pub mod ik;
 pub mod json_file;
+pub mod plan;
 pub mod qp;
 pub mod robot;
 pub mod scenario;

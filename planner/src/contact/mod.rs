@@ -10,7 +10,7 @@ mod properties;
 mod surface_contact;
 mod wrench_cone;
 
-pub use mode::{ContactMode, SlidingMotion};
+pub use mode::{ContactMode, SlidingMotion, MIN_SLIDING_SPEED_MPS};
 pub use properties::{FrictionCoefficient, NormalForceBounds, RectangleHalfExtents};
 pub use surface_contact::Contact;
 pub use wrench_cone::{

@@ -1,0 +1,222 @@
+//! Reading a plan file: parse errors with line, column and field; then the rules that make a
+//! plan well-formed (known format, surfaces, names, numbers), as bad input rather than infeasibility.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+
+use super::completion::Completion;
+use super::format::{Plan, PLAN_FORMAT};
+use crate::error::{finite, Error, InvalidValue};
+use crate::json_file::{parse_json, read_text};
+use crate::robot::collision::Obstacle;
+use crate::scenario::{surfaces_from_files, Surface};
+use crate::stance::STANDARD_GRAVITY_MPS2;
+
+/// A parsed plan whose every field is well-formed (its states may still be infeasible).
+#[derive(Clone, Debug)]
+pub struct LoadedPlan {
+    pub plan: Plan,
+    pub surfaces: Vec<Surface>,
+    pub obstacles: Vec<Obstacle>,
+    pub gravity_world_mps2: Vector3<f64>,
+}
+
+impl LoadedPlan {
+    /// The surface named `name` (every contact's surface exists once loaded).
+    pub fn surface(&self, name: &str) -> Option<&Surface> {
+        self.surfaces.iter().find(|s| s.name == name)
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), InvalidValue> {
+    if finite(field, v)? <= 0.0 {
+        return Err(InvalidValue::new(field, format!("must be > 0, got {v}")));
+    }
+    Ok(())
+}
+
+fn finite_all(field: &str, v: &[f64]) -> Result<(), InvalidValue> {
+    for (i, x) in v.iter().enumerate() {
+        finite(&format!("{field}[{i}]"), *x)?;
+    }
+    Ok(())
+}
+
+/// Checks that `plan` is well-formed and builds its surfaces and obstacles.
+pub fn check_plan(plan: Plan) -> Result<LoadedPlan, InvalidValue> {
+    if plan.format != PLAN_FORMAT {
+        return Err(InvalidValue::new(
+            "format",
+            format!("expected \"{PLAN_FORMAT}\", got \"{}\"", plan.format),
+        ));
+    }
+    positive("mass_kg", plan.mass_kg)?;
+    let gravity = plan
+        .gravity_world_mps2
+        .unwrap_or([0.0, 0.0, -STANDARD_GRAVITY_MPS2]);
+    finite_all("gravity_world_mps2", &gravity)?;
+    finite("margin", plan.margin)?;
+    let surfaces = surfaces_from_files(&plan.surfaces)?;
+    let obstacles = crate::stance::StanceFile {
+        description: None,
+        mass_kg: plan.mass_kg,
+        gravity_world_mps2: gravity,
+        com: crate::stance::ComFile::Free {
+            target_world_m: [0.0; 3],
+        },
+        contacts: Vec::new(),
+        obstacles: plan.obstacles.clone(),
+    }
+    .obstacles()?;
+    if plan.states.is_empty() {
+        return Err(InvalidValue::new(
+            "states",
+            "a plan needs at least one state",
+        ));
+    }
+    for (i, state) in plan.states.iter().enumerate() {
+        let field = format!("states[{i}]");
+        if state.name.trim().is_empty() {
+            return Err(InvalidValue::new(
+                format!("{field}.name"),
+                "must not be empty",
+            ));
+        }
+        if let Some(j) = plan.states[..i].iter().position(|s| s.name == state.name) {
+            return Err(InvalidValue::new(
+                format!("{field}.name"),
+                format!("`{}` is already the name of states[{j}]", state.name),
+            ));
+        }
+        positive(&format!("{field}.duration_s"), state.duration_s)?;
+        finite_all(
+            &format!("{field}.com_target_world_m"),
+            &state.com_target_world_m,
+        )?;
+        finite(&format!("{field}.chebyshev_radius"), state.chebyshev_radius)?;
+        for (k, c) in state.contacts.iter().enumerate() {
+            let cf = format!("{field}.contacts[{k}]");
+            c.to_fixed_contact().map_err(|e| e.within(&cf))?;
+            if !surfaces.iter().any(|s| s.name == c.surface) {
+                return Err(InvalidValue::new(
+                    format!("{cf}.surface"),
+                    format!("no surface of the plan is named `{}`", c.surface),
+                ));
+            }
+            finite_all(
+                &format!("{cf}.force_target_local_n"),
+                &c.force_target_local_n,
+            )?;
+            if let Some(t) = &c.normal_force {
+                let nf = format!("{cf}.normal_force");
+                finite(&format!("{nf}.target_n"), t.target_n)?;
+                if t.target_n < 0.0 || t.start_n() < 0.0 {
+                    return Err(InvalidValue::new(
+                        nf,
+                        "a unilateral contact cannot pull: forces must be ≥ 0 N",
+                    ));
+                }
+                finite(&format!("{nf}.from_n"), t.start_n())?;
+                finite(&format!("{nf}.ramp_duration_s"), t.ramp_duration_s)?;
+                if t.ramp_duration_s < 0.0 {
+                    return Err(InvalidValue::new(
+                        format!("{nf}.ramp_duration_s"),
+                        "must be ≥ 0 s",
+                    ));
+                }
+                positive(&format!("{nf}.tolerance_n"), t.tolerance_n)?;
+            }
+            for (j, other) in state.contacts[..k].iter().enumerate() {
+                if other.name == c.name || other.limb == c.limb {
+                    return Err(InvalidValue::new(
+                        format!("{cf}.name"),
+                        format!(
+                            "contacts[{j}] already has this name or limb (`{}`, `{}`)",
+                            c.name, c.limb
+                        ),
+                    ));
+                }
+            }
+        }
+        for (k, t) in state.trajectories.iter().enumerate() {
+            let tf = format!("{field}.trajectories[{k}]");
+            if !state.contacts.iter().any(|c| c.name == t.contact) {
+                return Err(InvalidValue::new(
+                    format!("{tf}.contact"),
+                    format!("the state has no contact named `{}`", t.contact),
+                ));
+            }
+            positive(
+                &format!("{tf}.limits.max_velocity_mps"),
+                t.limits.max_velocity_mps,
+            )?;
+            positive(
+                &format!("{tf}.limits.max_acceleration_mps2"),
+                t.limits.max_acceleration_mps2,
+            )?;
+            positive(
+                &format!("{tf}.limits.max_jerk_mps3"),
+                t.limits.max_jerk_mps3,
+            )?;
+            if t.waypoints.len() < 2 {
+                return Err(InvalidValue::new(
+                    format!("{tf}.waypoints"),
+                    format!("needs at least 2 waypoints, got {}", t.waypoints.len()),
+                ));
+            }
+            for (w, p) in t.waypoints.iter().enumerate() {
+                let wf = format!("{tf}.waypoints[{w}]");
+                finite(&format!("{wf}.time_s"), p.time_s)?;
+                finite_all(&format!("{wf}.position_world_m"), &p.position_world_m)?;
+                finite_all(&format!("{wf}.rpy_world_rad"), &p.rpy_world_rad)?;
+            }
+        }
+        if state.completion.is_empty() {
+            return Err(InvalidValue::new(
+                format!("{field}.completion"),
+                "needs at least one completion condition",
+            ));
+        }
+        for (k, c) in state.completion.iter().enumerate() {
+            if let Completion::NormalForceReached {
+                contact,
+                target_n,
+                tolerance_n,
+                timeout_s,
+            } = c
+            {
+                let cf = format!("{field}.completion[{k}].normal_force_reached");
+                if !state.contacts.iter().any(|c| &c.name == contact) {
+                    return Err(InvalidValue::new(
+                        format!("{cf}.contact"),
+                        format!("the state has no contact named `{contact}`"),
+                    ));
+                }
+                finite(&format!("{cf}.target_n"), *target_n)?;
+                positive(&format!("{cf}.tolerance_n"), *tolerance_n)?;
+                positive(&format!("{cf}.timeout_s"), *timeout_s)?;
+            }
+        }
+    }
+    Ok(LoadedPlan {
+        plan,
+        surfaces,
+        obstacles,
+        gravity_world_mps2: Vector3::from(gravity),
+    })
+}
+
+/// Parses and checks a plan from JSON text; `file` is only used in messages.
+pub fn parse_plan_json(text: &str, file: &Path) -> Result<LoadedPlan, Error> {
+    let plan: Plan = parse_json(text, file)?;
+    check_plan(plan).map_err(|source| Error::Invalid {
+        file: file.to_owned(),
+        source,
+    })
+}
+
+/// Reads, parses and checks a plan file.
+pub fn load_plan_file(path: &Path) -> Result<LoadedPlan, Error> {
+    parse_plan_json(&read_text(path)?, path)
+}
