@@ -1,4 +1,4 @@
-//! `planner`: balance one stance (later: plan and validate multi-contact motions).
+//! `planner`: balance one stance, pose the robot for it, validate plans (later: plan).
 //!
 //! Exit codes: 0 feasible, 1 infeasible (or a margin r ≤ 0), 2 bad input, 3 solver failure.
 

@@ -3,6 +3,7 @@
 mod balance;
 mod pose;
 mod svg;
+mod validate;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -49,6 +50,21 @@ enum Command {
         #[arg(long, value_name = "OUT.svg")]
         svg: Option<PathBuf>,
     },
+    /// Re-check every state of plans: balance margin, friction, surfaces, continuity,
+    /// trajectory limits, completion, and reachability / collision when the plan names a robot.
+    ///
+    /// Exit 0: every plan feasible; 1: some state infeasible; 2: bad input (file, field, problem).
+    Validate {
+        /// Plan files (`multicontact.plan/1`, schema in plans/plan.schema.json).
+        #[arg(required = true)]
+        plans: Vec<PathBuf>,
+        /// Report format.
+        #[arg(long, value_enum, default_value_t = validate::ReportFormat::Text)]
+        format: validate::ReportFormat,
+        /// Write the report to this file instead of standard output.
+        #[arg(short = 'o', long = "output", value_name = "REPORT")]
+        output: Option<PathBuf>,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -87,5 +103,10 @@ pub fn run(cli: Cli) -> Result<Outcome, planner::Error> {
             json,
             svg,
         } => pose::run(&stance, &robot, json, svg.as_deref()),
+        Command::Validate {
+            plans,
+            format,
+            output,
+        } => validate::run(&plans, format, output.as_deref()),
     }
 }

@@ -23,7 +23,7 @@ const CONTACT_COLOURS: [&str; 6] = [
 ];
 
 /// The only `*.robot.json` of `dir`.
-fn description_file(dir: &Path) -> Result<PathBuf, planner::Error> {
+pub(super) fn description_file(dir: &Path) -> Result<PathBuf, planner::Error> {
     let entries = std::fs::read_dir(dir).map_err(|source| planner::Error::Read {
         file: dir.to_owned(),
         source,

@@ -1,0 +1,91 @@
+//! The reachability and collision check of `planner validate`: whole-body IK of each state's
+//! stance (contact targets and the CoM target) against the plan's obstacles.
+
+use nalgebra::Point3;
+
+use super::contact::PlanContactMode;
+use super::load::LoadedPlan;
+use super::state::PlanState;
+use super::validate::StanceCheck;
+use crate::ik::{
+    seed_configuration, ContactTarget, IkSettings, IkStatus, IkTargets, TargetMode, WholeBodyIk,
+};
+use crate::robot::collision::{Environment, RobotCollision};
+use crate::robot::{LoadedRobot, RobotData};
+
+/// Checks each state's end-of-state stance with [`WholeBodyIk`], seeded at half-sitting.
+/// Sampled swing and slide paths are not checked for reachability (only their end poses).
+pub struct IkReachability<'a> {
+    robot: &'a LoadedRobot,
+    collision: RobotCollision,
+    environment: Environment,
+    ik: WholeBodyIk,
+    data: RobotData,
+}
+
+impl<'a> IkReachability<'a> {
+    /// The checker for `plan`'s obstacles; `Err` names an invalid IK setting.
+    pub fn new(robot: &'a LoadedRobot, plan: &LoadedPlan) -> Result<Self, crate::Error> {
+        let model = &robot.model;
+        let (collision, _warnings) =
+            RobotCollision::new(model, &robot.description.collision_ignore);
+        Ok(Self {
+            robot,
+            collision,
+            environment: Environment::new(plan.obstacles.clone()),
+            ik: WholeBodyIk::new(model, IkSettings::default()).map_err(crate::Error::Settings)?,
+            data: RobotData::new(model),
+        })
+    }
+}
+
+impl StanceCheck for IkReachability<'_> {
+    fn check(&mut self, _plan: &LoadedPlan, state: &PlanState) -> Result<String, String> {
+        let model = &self.robot.model;
+        let targets = IkTargets {
+            contacts: state
+                .contacts
+                .iter()
+                .map(|c| ContactTarget {
+                    surface: c.name.clone(),
+                    pose_world_surface: c.pose_world_surface(),
+                    mode: match c.mode {
+                        PlanContactMode::Fixed => TargetMode::Fixed,
+                        PlanContactMode::Sliding => TargetMode::Sliding,
+                    },
+                })
+                .collect(),
+            com_world: Some(Point3::from(state.com_target_world_m)),
+        };
+        let posture = self.robot.description.half_sitting(model);
+        let seed = seed_configuration(model, &mut self.data, &posture, &targets);
+        let result = self
+            .ik
+            .solve(
+                model,
+                &self.collision,
+                &self.environment,
+                &targets,
+                &seed,
+                &posture,
+            )
+            .map_err(|e| format!("the IK cannot use this stance: {e}"))?;
+        match result.status {
+            IkStatus::Reached => Ok(format!(
+                "reached in {} iterations (CoM {:.2} mm from its target)",
+                result.iterations,
+                result.com_error_m * 1e3
+            )),
+            IkStatus::Unreachable(short) => Err(format!(
+                "unreachable: {}",
+                short
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )),
+            IkStatus::Colliding(pair) => Err(format!("colliding: {pair}")),
+            IkStatus::SolverFailed(s) => Err(format!("the IK's QP solver failed ({s:?})")),
+        }
+    }
+}
