@@ -18,6 +18,7 @@ pub const PLAN_FORMAT: &str = "multicontact.plan/1";
 #[serde(deny_unknown_fields)]
 pub struct Plan {
     /// Always `"multicontact.plan/1"` for this version of the format.
+    #[schemars(extend("const" = "multicontact.plan/1"))]
     pub format: String,
     /// Name of the plan (usually the scenario's).
     pub name: String,

@@ -15,7 +15,6 @@ pub enum StateKind {
     /// Nothing changes: balance on the contacts (e.g. the start).
     Hold,
     /// A limb swings to a new placement and lands on it (the contact appears).
-    #[serde(alias = "swing")]
     AddContact,
     /// A contact is released (it vanishes from the set).
     RemoveContact,

@@ -86,3 +86,12 @@ fn errors_name_file_position_and_field() {
         "{m}"
     );
 }
+
+#[test]
+fn the_paper_start_stance_balances() {
+    use crate::balance::{ChebyshevQp, ChebyshevSettings};
+    let s = load_scenario_file(&paper_path()).unwrap();
+    let mut qp = ChebyshevQp::new(ChebyshevSettings::default()).unwrap();
+    let result = qp.solve(&s.start, &mut crate::qp::ActiveSetSolver::default(), None);
+    assert!(result.is_feasible(), "{:?}", result.status);
+}
