@@ -147,6 +147,15 @@ pub fn check_plan(plan: Plan) -> Result<LoadedPlan, InvalidValue> {
                     format!("the state has no contact named `{}`", t.contact),
                 ));
             }
+            if state.trajectories[..k]
+                .iter()
+                .any(|o| o.contact == t.contact)
+            {
+                return Err(InvalidValue::new(
+                    format!("{tf}.contact"),
+                    format!("`{}` already has a trajectory in this state", t.contact),
+                ));
+            }
             positive(
                 &format!("{tf}.limits.max_velocity_mps"),
                 t.limits.max_velocity_mps,

@@ -231,6 +231,17 @@ fn malformed_plans_are_bad_input_naming_the_field() {
     let m = load_value(&v).unwrap_err().to_string();
     assert!(m.contains("states[1].trajectories[0].contact"), "{m}");
     let mut v = example_json();
+    let twice = v["states"][1]["trajectories"][0].clone();
+    v["states"][1]["trajectories"]
+        .as_array_mut()
+        .unwrap()
+        .push(twice);
+    let m = load_value(&v).unwrap_err().to_string();
+    assert!(
+        m.contains("states[1].trajectories[1].contact") && m.contains("already"),
+        "{m}"
+    );
+    let mut v = example_json();
     v["states"][2]["contacts"][2]["surface"] = serde_json::json!("ceiling");
     let m = load_value(&v).unwrap_err().to_string();
     assert!(
