@@ -13,8 +13,10 @@ use crate::robot::collision::Obstacle;
 use crate::scenario::{surfaces_from_files, Surface};
 use crate::stance::STANDARD_GRAVITY_MPS2;
 
-/// A parsed plan whose every field is well-formed (its states may still be infeasible).
+/// A parsed plan whose every field is well-formed (its states may still be infeasible). Built
+/// only by [`check_plan`] (outside this crate), so the checks may rely on its rules (e.g. ≥ 2 waypoints).
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct LoadedPlan {
     pub plan: Plan,
     pub surfaces: Vec<Surface>,
