@@ -249,3 +249,17 @@ fn malformed_plans_are_bad_input_naming_the_field() {
         "{m}"
     );
 }
+
+#[test]
+fn a_regulated_force_that_jumps_fails_continuity() {
+    let mut v = example_json();
+    let i = state_index(&v, "unload_right_hand");
+    v["states"][i]["contacts"][2]["normal_force"]["from_n"] = serde_json::json!(5.0);
+    let (state, check, m) = first_failure(&v);
+    assert_eq!(
+        (state.as_str(), check),
+        ("unload_right_hand", Check::Continuity),
+        "{m}"
+    );
+    assert!(m.contains("jumps from 15 N to 5 N"), "{m}");
+}

@@ -558,6 +558,17 @@ fn check_continuity(state: &PlanState, previous: Option<&PlanState>) -> Result<S
             }
             switched += 1;
         }
+        if let (Some(before), Some(now)) = (&p.normal_force, &c.normal_force) {
+            // A regulated force starts where the previous state left it (no step in the force).
+            if (now.start_n() - before.target_n).abs() > now.tolerance_n {
+                return Err(format!(
+                    "{}'s regulated normal force jumps from {} N to {} N at the start of the state",
+                    c.name,
+                    before.target_n,
+                    now.start_n()
+                ));
+            }
+        }
         let (dp, da) = pose_difference(&p.pose_world_surface(), &c.pose_world_surface());
         let jumps = dp > POSE_TOLERANCE || da > POSE_TOLERANCE;
         match trajectory {
