@@ -53,6 +53,14 @@ pub enum Error {
     },
     #[error("{}: {source}", file.display())]
     Invalid { file: PathBuf, source: InvalidValue },
+    /// An invalid value whose field was found in the file.
+    #[error("{}:{line}:{column}: {source}", file.display())]
+    InvalidAt {
+        file: PathBuf,
+        line: usize,
+        column: usize,
+        source: InvalidValue,
+    },
     #[error("settings: {0}")]
     Settings(InvalidValue),
     /// A robot description or URDF that cannot be used (the message names file and element).

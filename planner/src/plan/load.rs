@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use super::completion::Completion;
 use super::format::{Plan, PLAN_FORMAT};
 use crate::error::{finite, Error, InvalidValue};
-use crate::json_file::{parse_json, read_text};
+use crate::json_file::{invalid_in, parse_json, read_text};
 use crate::robot::collision::Obstacle;
 use crate::scenario::{surfaces_from_files, Surface};
 use crate::stance::STANDARD_GRAVITY_MPS2;
@@ -221,10 +221,7 @@ pub fn check_plan(plan: Plan) -> Result<LoadedPlan, InvalidValue> {
 /// Parses and checks a plan from JSON text; `file` is only used in messages.
 pub fn parse_plan_json(text: &str, file: &Path) -> Result<LoadedPlan, Error> {
     let plan: Plan = parse_json(text, file)?;
-    check_plan(plan).map_err(|source| Error::Invalid {
-        file: file.to_owned(),
-        source,
-    })
+    check_plan(plan).map_err(|source| invalid_in(text, file, source))
 }
 
 /// Reads, parses and checks a plan file.

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::goal::{GoalStepFile, TaskFile};
 use super::surface::{surfaces_from_files, Surface, SurfaceFile};
 use crate::error::{finite, Error, InvalidValue};
-use crate::json_file::{parse_json, read_text};
+use crate::json_file::{invalid_in, parse_json, read_text};
 use crate::robot::collision::Obstacle;
 use crate::stance::{ComFile, ContactFile, ObstacleFile, Stance, StanceFile};
 
@@ -286,10 +286,9 @@ fn validate_task(task: &TaskFile, surfaces: &[Surface]) -> Result<(), InvalidVal
 pub fn parse_scenario_json(text: &str, file: &Path) -> Result<Scenario, Error> {
     let parsed: ScenarioFile = parse_json(text, file)?;
     let dir = file.parent().unwrap_or(Path::new("."));
-    parsed.validate(dir).map_err(|source| Error::Invalid {
-        file: file.to_owned(),
-        source,
-    })
+    parsed
+        .validate(dir)
+        .map_err(|source| invalid_in(text, file, source))
 }
 
 /// Reads, parses and validates a scenario file.

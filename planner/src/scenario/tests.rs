@@ -52,8 +52,20 @@ fn errors_name_file_position_and_field() {
         m.starts_with("x.scenario.json:") && m.contains("surfaces[1]") && m.contains("frcition"),
         "{m}"
     );
-    let m = message(&text.replacen("\"radius_m\": 0.10", "\"radius_m\": -0.10", 1));
+    let tampered = text.replacen("\"radius_m\": 0.10", "\"radius_m\": -0.10", 1);
+    let m = message(&tampered);
     assert!(m.contains("goal[3].tasks[0].wipe_circle.radius_m"), "{m}");
+    // The line and column of the value are found from its field path.
+    let (line, text_line) = tampered
+        .lines()
+        .enumerate()
+        .find(|(_, l)| l.contains("\"radius_m\": -0.10"))
+        .unwrap();
+    let column = text_line.find("-0.10").unwrap() + 1;
+    assert!(
+        m.starts_with(&format!("x.scenario.json:{}:{column}: ", line + 1)),
+        "{m}"
+    );
     let m = message(&text.replacen("\"surface\": \"wall\"", "\"surface\": \"wal\"", 1));
     assert!(
         m.contains("goal[2].tasks[0].place.surface") && m.contains("`wal`"),

@@ -34,7 +34,7 @@ use crate::contact::{
     SlidingMotion,
 };
 use crate::error::{finite, Error, InvalidValue};
-use crate::json_file::{parse_json, read_text};
+use crate::json_file::{invalid_in, parse_json, read_text};
 use crate::robot::collision::Obstacle;
 
 /// The stance file as written on disk.
@@ -322,10 +322,9 @@ impl StanceFile {
 /// Parses and validates a stance from JSON text; `file` is only used in messages.
 pub fn parse_stance_json(text: &str, file: &Path) -> Result<(StanceFile, Stance), Error> {
     let parsed: StanceFile = parse_json(text, file)?;
-    let stance = parsed.to_stance().map_err(|source| Error::Invalid {
-        file: file.to_owned(),
-        source,
-    })?;
+    let stance = parsed
+        .to_stance()
+        .map_err(|source| invalid_in(text, file, source))?;
     Ok((parsed, stance))
 }
 
