@@ -67,9 +67,7 @@ pub fn run(
                 file: out.to_owned(),
                 source,
             })?;
-            if format == ReportFormat::Junit {
-                print!("{}", text_summary(&outcomes));
-            }
+            print!("{}", text_summary(&outcomes));
         }
     }
     let bad = outcomes
