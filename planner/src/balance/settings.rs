@@ -24,7 +24,10 @@ pub struct ChebyshevSettings {
     /// Weight of the linear `−r` term of eq. 35 (the radius is maximised).
     pub radius_weight: f64,
     /// A small `½ ε r²` that keeps the Hessian positive definite (eq. 37's `P = 2Q` with a low
-    /// weight on `r`, as the paper asks); it must stay far below `radius_weight`.
+    /// weight on `r`, as the paper asks); it must stay below `radius_weight`. It weakens the
+    /// radius term by the factor `1 − ε r / w_r` (0.2 % at r = 0.02 with the defaults), and it
+    /// puts the unconstrained start of the dual active-set method at `r = w_r / ε = 10` instead
+    /// of 1000, which saves iterations.
     pub radius_regularization: f64,
     /// `|r|` below this is reported [`crate::balance::BalanceStatus::Marginal`].
     pub radius_tolerance: f64,
@@ -41,7 +44,7 @@ impl Default for ChebyshevSettings {
             com_weight: 1.0,
             wrench_weight: 1e-2,
             radius_weight: 1.0,
-            radius_regularization: 1e-3,
+            radius_regularization: 1e-1,
             radius_tolerance: 1e-7,
             verdict_weight_scale: 1e-4,
         }
