@@ -3,15 +3,7 @@
 
 use std::path::PathBuf;
 
-use scenario_tests::planner;
-
-fn stdout(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use scenario_tests::{planner, stderr, stdout};
 
 #[test]
 fn paper_stances_are_feasible_with_both_solvers() {

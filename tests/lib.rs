@@ -40,3 +40,23 @@ pub fn planner(args: &[&str]) -> Output {
         .output()
         .expect("run planner")
 }
+
+/// A command's standard output, lossily decoded.
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A command's standard error, lossily decoded.
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A fresh scratch directory `target/<suite>/<name>-<pid>` for one test.
+pub fn scratch_dir(suite: &str, name: &str) -> PathBuf {
+    let dir = workspace_root()
+        .join("target")
+        .join(suite)
+        .join(format!("{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("create the scratch directory");
+    dir
+}

@@ -4,24 +4,11 @@
 
 use std::path::{Path, PathBuf};
 
-use scenario_tests::{planner, workspace_root};
-
-fn stdout(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use scenario_tests::{planner, stderr, stdout, workspace_root};
 
 /// A scratch directory of this test under the target directory.
 fn scratch(name: &str) -> PathBuf {
-    let dir = workspace_root()
-        .join("target")
-        .join("pose-cli-tests")
-        .join(format!("{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scenario_tests::scratch_dir("pose-cli-tests", name)
 }
 
 fn paper() -> serde_json::Value {

@@ -4,27 +4,15 @@
 
 use std::path::{Path, PathBuf};
 
-use scenario_tests::{planner, workspace_root};
+use scenario_tests::{planner, stderr, stdout, workspace_root};
 
 const EXAMPLE: &str = "planner/src/plan/testdata/example.plan.json";
 /// Checks per state (`planner::plan::Check::ALL`).
 const CHECKS: usize = 7;
 
-fn stdout(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
+/// A scratch directory of this test under the target directory.
 fn scratch(name: &str) -> PathBuf {
-    let dir = workspace_root()
-        .join("target")
-        .join("validate-cli-tests")
-        .join(format!("{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scenario_tests::scratch_dir("validate-cli-tests", name)
 }
 
 fn example() -> serde_json::Value {

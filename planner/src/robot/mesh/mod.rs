@@ -88,6 +88,44 @@ pub fn read_mesh_vertices(
 }
 
 /// Parses a decimal number, as a typed problem on failure (NaN and infinities are refused).
+/// The points of every line `KEYWORD x y z …` in a text mesh format (OBJ's `v`, ASCII STL's
+/// `vertex`); other lines are ignored, and a file with no such line is malformed.
+fn parse_vertex_lines(
+    bytes: &[u8],
+    keyword: &str,
+    format: &'static str,
+) -> Result<Vec<Point3<f64>>, MeshError> {
+    let text = String::from_utf8_lossy(bytes);
+    let mut points = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        let mut tokens = line.split_whitespace();
+        if tokens.next() != Some(keyword) {
+            continue;
+        }
+        let malformed = |problem: String| MeshError::Malformed {
+            format,
+            location: format!("line {}", k + 1),
+            problem,
+        };
+        let mut xyz = [0.0; 3];
+        for c in &mut xyz {
+            let token = tokens
+                .next()
+                .ok_or_else(|| malformed(format!("`{keyword}` needs three coordinates")))?;
+            *c = parse_coordinate(token).map_err(malformed)?;
+        }
+        points.push(Point3::from(xyz));
+    }
+    if points.is_empty() {
+        return Err(MeshError::Malformed {
+            format,
+            location: "end of file".into(),
+            problem: format!("no `{keyword}` line"),
+        });
+    }
+    Ok(points)
+}
+
 fn parse_coordinate(token: &str) -> Result<f64, String> {
     match token.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),

@@ -3,38 +3,10 @@
 
 use nalgebra::Point3;
 
-use super::{parse_coordinate, MeshError};
+use super::{parse_vertex_lines, MeshError};
 
 pub(super) fn parse_obj(bytes: &[u8]) -> Result<Vec<Point3<f64>>, MeshError> {
-    let text = String::from_utf8_lossy(bytes);
-    let mut points = Vec::new();
-    for (k, line) in text.lines().enumerate() {
-        let mut tokens = line.split_whitespace();
-        if tokens.next() != Some("v") {
-            continue;
-        }
-        let malformed = |problem: String| MeshError::Malformed {
-            format: "OBJ",
-            location: format!("line {}", k + 1),
-            problem,
-        };
-        let mut xyz = [0.0; 3];
-        for c in &mut xyz {
-            let token = tokens
-                .next()
-                .ok_or_else(|| malformed("`v` needs three coordinates".into()))?;
-            *c = parse_coordinate(token).map_err(malformed)?;
-        }
-        points.push(Point3::from(xyz));
-    }
-    if points.is_empty() {
-        return Err(MeshError::Malformed {
-            format: "OBJ",
-            location: "end of file".into(),
-            problem: "no `v` line".into(),
-        });
-    }
-    Ok(points)
+    parse_vertex_lines(bytes, "v", "OBJ")
 }
 
 #[cfg(test)]

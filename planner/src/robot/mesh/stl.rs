@@ -8,7 +8,7 @@
 
 use nalgebra::Point3;
 
-use super::{parse_coordinate, MeshError};
+use super::{parse_vertex_lines, MeshError};
 
 const HEADER_BYTES: usize = 80;
 const RECORD_BYTES: usize = 50;
@@ -72,35 +72,7 @@ fn parse_binary(bytes: &[u8], count: usize) -> Vec<Point3<f64>> {
 }
 
 fn parse_ascii(bytes: &[u8]) -> Result<Vec<Point3<f64>>, MeshError> {
-    let text = String::from_utf8_lossy(bytes);
-    let mut points = Vec::new();
-    for (k, line) in text.lines().enumerate() {
-        let mut tokens = line.split_whitespace();
-        if tokens.next() != Some("vertex") {
-            continue;
-        }
-        let malformed = |problem: String| MeshError::Malformed {
-            format: "ASCII STL",
-            location: format!("line {}", k + 1),
-            problem,
-        };
-        let mut xyz = [0.0; 3];
-        for c in &mut xyz {
-            let token = tokens
-                .next()
-                .ok_or_else(|| malformed("`vertex` needs three coordinates".into()))?;
-            *c = parse_coordinate(token).map_err(malformed)?;
-        }
-        points.push(Point3::from(xyz));
-    }
-    if points.is_empty() {
-        return Err(MeshError::Malformed {
-            format: "ASCII STL",
-            location: "end of file".into(),
-            problem: "no `vertex` line".into(),
-        });
-    }
-    Ok(points)
+    parse_vertex_lines(bytes, "vertex", "ASCII STL")
 }
 
 #[cfg(test)]
