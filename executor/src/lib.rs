@@ -1,7 +1,10 @@
 //! The executor: runs multi-contact plans through a whole-body admittance controller, on rapier
 //! physics or on a real HRP-4 over its UDP link.
 //!
-//! Not implemented yet (see README.md, "Status"): today this crate only fixes the dependency
-//! direction: the executor reuses the planner's balance core online, every control cycle.
+//! Mostly not implemented yet (see README.md, "Status"). It fixes the dependency direction (the
+//! executor reuses the planner's balance core online, every control cycle) and holds [`udp`], the
+//! HRP-4 link's wire protocol (codec and handshake, no sockets yet).
 
 pub use planner::balance;
+
+pub mod udp;

@@ -1,0 +1,19 @@
+//! The HRP-4 link's wire protocol (mc_udp): typed messages and their byte codec.
+//!
+//! Pure code, no sockets: bytes in, bytes out, so every datagram and every step of the handshake can be
+//! tested without a network. The protocol is described in `facts.md` §5; this module implements it from
+//! that description.
+
+mod codec;
+mod error;
+mod message;
+
+pub use codec::{
+    decode_control, decode_control_into, decode_sensors, decode_sensors_into, encode_control,
+    encode_sensors, MIN_CONTROL_DATAGRAM_BYTES, MIN_SENSORS_DATAGRAM_BYTES,
+};
+pub use error::{DecodeError, EncodeError, Field, FieldPath, Part};
+pub use message::{
+    ControlDatagram, ControlMessage, Datagram, ForceSensorReading, RobotMessage, SensorsDatagram,
+    SensorsMessage,
+};
