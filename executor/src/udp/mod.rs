@@ -1,4 +1,4 @@
-//! The HRP-4 link's wire protocol (mc_udp): typed messages and their byte codec.
+//! The HRP-4 link's wire protocol (mc_udp): typed messages, a byte codec and the controller's handshake.
 //!
 //! Pure code, no sockets: bytes in, bytes out, so every datagram and every step of the handshake can be
 //! tested without a network. The protocol is described in `facts.md` §5; this module implements it from
@@ -6,6 +6,7 @@
 
 mod codec;
 mod error;
+mod handshake;
 mod message;
 
 pub use codec::{
@@ -13,6 +14,10 @@ pub use codec::{
     encode_sensors, MIN_CONTROL_DATAGRAM_BYTES, MIN_SENSORS_DATAGRAM_BYTES,
 };
 pub use error::{DecodeError, EncodeError, Field, FieldPath, Part};
+pub use handshake::{
+    classify, ControllerLink, Event, IdContinuity, Incoming, LinkError, LinkState, HELLO, INIT,
+    ROBOT_FIRST_DATAGRAM_LIMIT_BYTES,
+};
 pub use message::{
     ControlDatagram, ControlMessage, Datagram, ForceSensorReading, RobotMessage, SensorsDatagram,
     SensorsMessage,
