@@ -1,5 +1,5 @@
 //! The mc_udp byte codec: little-endian, `u64` ids, counts and lengths, `f64` numbers; a vector is
-//! `u64 n` then n values, a string `u64 n` then n bytes (facts.md §5).
+//! `u64 n` then n values, a string `u64 n` then n bytes.
 //!
 //! Encoding writes into a caller's `Vec<u8>`, cleared first: once it has grown to the largest datagram,
 //! encoding allocates nothing. Decoding reads a `&[u8]` and never panics: every malformed input is a
@@ -595,6 +595,26 @@ mod tests {
         let sensors = encoded_sensors(&SensorsDatagram::single("dummy", hrp4_like_sensors(5)));
         for len in 0..sensors.len() {
             assert!(decode_sensors(&sensors[..len]).is_err(), "prefix of {len}");
+        }
+        let mut second = hrp4_like_sensors(5);
+        second.encoder_velocities = vec![0.5; 3];
+        let two_robots = encoded_sensors(&SensorsDatagram {
+            robots: vec![
+                RobotMessage {
+                    robot_name: "a".to_owned(),
+                    message: hrp4_like_sensors(5),
+                },
+                RobotMessage {
+                    robot_name: "b".to_owned(),
+                    message: second,
+                },
+            ],
+        });
+        for len in 0..two_robots.len() {
+            assert!(
+                decode_sensors(&two_robots[..len]).is_err(),
+                "prefix of {len}"
+            );
         }
         let control = encoded_control(&worked_control());
         for len in 0..control.len() {

@@ -258,7 +258,7 @@ mod tests {
         decode_control, encode_sensors, ControlMessage, ForceSensorReading, SensorsMessage,
     };
 
-    /// A robot that follows the protocol as facts.md §5 describes it, driven by the test.
+    /// A robot that follows the protocol as described in the module documentation, driven by the test.
     struct ScriptedRobot {
         name: &'static str,
         joint_count: usize,

@@ -1,8 +1,9 @@
 //! The HRP-4 link's wire protocol (mc_udp): typed messages, a byte codec and the controller's handshake.
 //!
 //! Pure code, no sockets: bytes in, bytes out, so every datagram and every step of the handshake can be
-//! tested without a network. The protocol is described in `facts.md` §5; this module implements it from
-//! that description.
+//! tested without a network. The robot streams sensors datagrams (port 4444 on HRP-4) and takes control
+//! datagrams (port 4445); one message per datagram, no header, no checksum. Written from the project's
+//! description of the protocol (its layout, handshake and worked sizes), not from mc_udp's code.
 
 mod codec;
 mod error;
