@@ -561,6 +561,62 @@ mod tests {
         assert_eq!(robot.applied_ids, vec![0]);
     }
 
+    #[derive(Clone, Debug)]
+    enum Step {
+        Hello,
+        Sensors(u64),
+        Garbage(Vec<u8>),
+        Reply,
+    }
+
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(128))]
+
+        /// Any sequence of calls and datagrams: no panic, and every successful reply echoes the id of
+        /// the latest valid sensors datagram and is never of a handshake length.
+        #[test]
+        fn any_sequence_never_panics_and_replies_echo_the_latest_id(
+            steps in prop::collection::vec(
+                prop_oneof![
+                    Just(Step::Hello),
+                    (0..6u64).prop_map(Step::Sensors),
+                    prop::collection::vec(any::<u8>(), 0..80).prop_map(Step::Garbage),
+                    Just(Step::Reply),
+                ],
+                0..40,
+            )
+        ) {
+            let mut link = ControllerLink::new();
+            let mut robot = ScriptedRobot::new("r", 2);
+            let mut out = Vec::new();
+            for step in steps {
+                match step {
+                    Step::Hello => {
+                        link.hello();
+                    }
+                    Step::Sensors(id) => {
+                        robot.next_id = id;
+                        let _ = link.on_datagram(&robot.sensors());
+                    }
+                    Step::Garbage(bytes) => {
+                        let _ = link.on_datagram(&bytes);
+                    }
+                    Step::Reply => {
+                        let mut control = control_for("r", 2, 0);
+                        if link.reply(&mut control, &mut out).is_ok() {
+                            let sent = decode_control(&out).expect("valid");
+                            let expected = link.sensors().robots[0].message.id;
+                            prop_assert_eq!(sent.robots[0].message.id, expected);
+                            prop_assert_eq!(classify(&out), Incoming::Message);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn classify_reads_the_length_only() {
         assert_eq!(classify(&HELLO), Incoming::Hello);
