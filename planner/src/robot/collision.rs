@@ -184,6 +184,24 @@ impl RobotCollision {
             - b.bounding_radius_m
     }
 
+    /// The separation of two shapes when it is below `bound` (signed distance), pruned first by
+    /// their bounding spheres.
+    fn separation_below(
+        a: &CollisionGeometry,
+        pose_a: &Isometry3<f64>,
+        b: &CollisionGeometry,
+        pose_b: &Isometry3<f64>,
+        bound: f64,
+    ) -> Option<Separation> {
+        let gap = Self::sphere_gap(a, pose_a, b, pose_b);
+        if gap >= bound {
+            return None;
+        }
+        // The bounding-sphere gap plus their diameters bounds the true distance from above.
+        let range = gap + 2.0 * (a.bounding_radius_m + b.bounding_radius_m) + 1e-3;
+        separation(a, pose_a, b, pose_b, range.min(bound)).filter(|s| s.distance_m < bound)
+    }
+
     /// Calls `f` for every checked self pair closer than `within_m` (signed distance).
     pub fn for_each_self_proximity(
         &self,
@@ -256,20 +274,12 @@ impl RobotCollision {
             );
             let (a, b) = (&self.shapes[i].geometry, &self.shapes[j].geometry);
             let bound = best.map_or(f64::INFINITY, |p| p.separation.distance_m);
-            let gap = Self::sphere_gap(a, &pa, b, &pb);
-            if gap >= bound {
-                continue;
-            }
-            // The bounding-sphere gap plus their diameters bounds the true distance from above.
-            let range = gap + 2.0 * (a.bounding_radius_m + b.bounding_radius_m) + 1e-3;
-            if let Some(s) = separation(a, &pa, b, &pb, range.min(bound)) {
-                if s.distance_m < bound {
-                    best = Some(Proximity {
-                        shape: i,
-                        other: Other::Shape(j),
-                        separation: s,
-                    });
-                }
+            if let Some(s) = Self::separation_below(a, &pa, b, &pb, bound) {
+                best = Some(Proximity {
+                    shape: i,
+                    other: Other::Shape(j),
+                    separation: s,
+                });
             }
         }
         best
@@ -292,19 +302,12 @@ impl RobotCollision {
             for (k, o) in environment.obstacles.iter().enumerate() {
                 let pb = &o.pose_world_obstacle;
                 let bound = best.map_or(f64::INFINITY, |p| p.separation.distance_m);
-                let gap = Self::sphere_gap(a, &pa, &o.geometry, pb);
-                if gap >= bound {
-                    continue;
-                }
-                let range = gap + 2.0 * (a.bounding_radius_m + o.geometry.bounding_radius_m) + 1e-3;
-                if let Some(s) = separation(a, &pa, &o.geometry, pb, range.min(bound)) {
-                    if s.distance_m < bound {
-                        best = Some(Proximity {
-                            shape: i,
-                            other: Other::Obstacle(k),
-                            separation: s,
-                        });
-                    }
+                if let Some(s) = Self::separation_below(a, &pa, &o.geometry, pb, bound) {
+                    best = Some(Proximity {
+                        shape: i,
+                        other: Other::Obstacle(k),
+                        separation: s,
+                    });
                 }
             }
         }
