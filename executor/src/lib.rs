@@ -7,4 +7,5 @@
 
 pub use planner::balance;
 
+pub mod backend;
 pub mod udp;
