@@ -137,6 +137,8 @@ pub struct ControllerLink {
     last_id: Option<u64>,
     answer_pending: bool,
     missed_replies: u64,
+    /// The event of the datagram decoded into `scratch` by `inspect`, until accepted.
+    inspected: Option<Event>,
 }
 
 impl Default for ControllerLink {
@@ -154,6 +156,7 @@ impl ControllerLink {
             last_id: None,
             answer_pending: false,
             missed_replies: 0,
+            inspected: None,
         }
     }
 
@@ -177,11 +180,23 @@ impl ControllerLink {
         self.last_id = None;
         self.answer_pending = false;
         self.missed_replies = 0;
+        self.inspected = None;
         &HELLO
     }
 
-    /// Takes in a datagram from the robot.
+    /// Takes in a datagram from the robot: [`Self::inspect`] then [`Self::accept`].
     pub fn on_datagram(&mut self, bytes: &[u8]) -> Result<Event, LinkError> {
+        let event = self.inspect(bytes)?;
+        self.accept();
+        Ok(event)
+    }
+
+    /// Decodes a datagram from the robot and says what it would mean, without taking it in: the
+    /// link's state, its latest sensors and its id bookkeeping are unchanged until [`Self::accept`].
+    /// A caller that drops some datagrams (a stale id, another robot's) inspects, decides, and
+    /// accepts only the ones it keeps. The decoded datagram is [`Self::inspected`].
+    pub fn inspect(&mut self, bytes: &[u8]) -> Result<Event, LinkError> {
+        self.inspected = None;
         if self.state == LinkState::Idle {
             return Err(LinkError::NotStarted);
         }
@@ -190,37 +205,62 @@ impl ControllerLink {
             return Err(LinkError::EmptySensors);
         };
         let id = first.message.id;
+        let event = match self.state {
+            LinkState::Idle | LinkState::HelloSent => Event::SendInit,
+            LinkState::InitSent | LinkState::Streaming => Event::Sensors {
+                id,
+                continuity: self.continuity(id),
+                previous_unanswered: self.answer_pending,
+            },
+        };
+        self.inspected = Some(event);
+        Ok(event)
+    }
+
+    /// The datagram of the last successful [`Self::inspect`], until it is accepted or another
+    /// datagram is inspected.
+    pub fn inspected(&self) -> Option<&SensorsDatagram> {
+        self.inspected.map(|_| &self.scratch)
+    }
+
+    /// Takes in the datagram of the last successful [`Self::inspect`] (it becomes
+    /// [`Self::sensors`]); returns its event, or `None` (and changes nothing) when there is none.
+    pub fn accept(&mut self) -> Option<Event> {
+        let event = self.inspected.take()?;
         std::mem::swap(&mut self.sensors, &mut self.scratch);
-        match self.state {
-            LinkState::Idle | LinkState::HelloSent => {
-                self.state = LinkState::InitSent;
-                Ok(Event::SendInit)
-            }
-            LinkState::InitSent | LinkState::Streaming => {
-                let continuity = match self.last_id {
-                    None if id == 0 => IdContinuity::Start,
-                    None => IdContinuity::StartNotZero,
-                    Some(previous_id) if previous_id.checked_add(1) == Some(id) => {
-                        IdContinuity::Next
-                    }
-                    Some(previous_id) if id > previous_id => IdContinuity::Jump {
-                        missed: id - previous_id - 1,
-                    },
-                    Some(previous_id) => IdContinuity::Reset { previous_id },
-                };
-                let previous_unanswered = self.answer_pending;
+        match event {
+            Event::SendInit => self.state = LinkState::InitSent,
+            Event::Sensors {
+                id,
+                previous_unanswered,
+                ..
+            } => {
                 if previous_unanswered {
                     self.missed_replies += 1;
                 }
                 self.state = LinkState::Streaming;
                 self.last_id = Some(id);
                 self.answer_pending = true;
-                Ok(Event::Sensors {
-                    id,
-                    continuity,
-                    previous_unanswered,
-                })
             }
+        }
+        Some(event)
+    }
+
+    /// The id of the latest accepted streamed sensors datagram.
+    pub fn last_id(&self) -> Option<u64> {
+        self.last_id
+    }
+
+    /// What a streamed sensors datagram of id `id` would be against the latest accepted one.
+    pub fn continuity(&self, id: u64) -> IdContinuity {
+        match self.last_id {
+            None if id == 0 => IdContinuity::Start,
+            None => IdContinuity::StartNotZero,
+            Some(previous_id) if previous_id.checked_add(1) == Some(id) => IdContinuity::Next,
+            Some(previous_id) if id > previous_id => IdContinuity::Jump {
+                missed: id - previous_id - 1,
+            },
+            Some(previous_id) => IdContinuity::Reset { previous_id },
         }
     }
 

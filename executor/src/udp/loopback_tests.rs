@@ -1,0 +1,581 @@
+//! End-to-end tests of the link on 127.0.0.1 with ephemeral ports: a [`UdpRobot`] against a
+//! [`RobotServer`] of a [`TestRobot`] in a thread, with the faults of [`ServerFaults`], and against a
+//! hand-driven robot socket for the id violations.
+//!
+//! Time-outs are generous (a shared two-core machine): the watchdog budgets here are tens of control
+//! periods, except where the watchdog itself is measured.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use super::test_robot::TestRobot;
+use super::*;
+use crate::backend::{BackendError, JointTargets, Robot};
+
+fn hrp4() -> planner::robot::LoadedRobot {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../environments/robots/hrp4/hrp4.robot.json");
+    planner::robot::load_robot(&path, &Default::default()).expect("hrp4 loads")
+}
+
+/// HRP-4's link model and its half-sitting posture in controller order.
+fn hrp4_link() -> (LinkModel, Vec<f64>) {
+    let link = LinkModel::from_robot(&hrp4());
+    let half_sitting = link
+        .joints
+        .iter()
+        .map(|j| link.half_sitting_rad.get(&j.name).copied().unwrap_or(0.0))
+        .collect();
+    (link, half_sitting)
+}
+
+fn test_robot(link: &LinkModel) -> TestRobot {
+    let names: Vec<String> = link.joints.iter().map(|j| j.name.clone()).collect();
+    let zeros = vec![0.0; names.len()];
+    TestRobot::new(names, zeros, 0.005, 0.02)
+}
+
+fn server_options(link: &LinkModel) -> ServerOptions {
+    ServerOptions {
+        realtime: false,
+        force_sensor_wire_names: link.force_sensors.clone(),
+        ..ServerOptions::loopback()
+    }
+}
+
+fn generous() -> UdpRobotOptions {
+    UdpRobotOptions {
+        watchdog_cycles: 200, // 1 s
+        ..UdpRobotOptions::default()
+    }
+}
+
+type ServerThread = JoinHandle<Result<(ServerStats, TestRobot), ServerError>>;
+
+struct Running {
+    address: RobotAddress,
+    stop: Arc<AtomicBool>,
+    thread: ServerThread,
+}
+
+impl Running {
+    fn finish(self) -> (ServerStats, TestRobot) {
+        self.stop.store(true, Ordering::Relaxed);
+        self.thread
+            .join()
+            .expect("server thread")
+            .expect("server ran")
+    }
+}
+
+fn spawn(robot: TestRobot, options: ServerOptions) -> Running {
+    let mut server = RobotServer::bind(robot, options).expect("binds");
+    let address = server.address().expect("bound");
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    let thread = std::thread::spawn(move || {
+        let stats = server.run(&flag)?;
+        Ok((stats, server.into_backend()))
+    });
+    Running {
+        address,
+        stop,
+        thread,
+    }
+}
+
+/// `cycles` cycles of read then write `targets`; the ids read.
+fn drive(client: &mut UdpRobot, cycles: usize, targets: &[f64]) -> Vec<u64> {
+    let targets = JointTargets {
+        positions_rad: targets.to_vec(),
+    };
+    (0..cycles)
+        .map(|_| {
+            let id = client.read_sensors().expect("sensors").cycle;
+            client.write_targets(&targets).expect("sent");
+            id
+        })
+        .collect()
+}
+
+#[test]
+fn a_client_completes_cycles_with_ids_echoed_and_joints_converging() {
+    let (link, half_sitting) = hrp4_link();
+    let robot = test_robot(&link);
+    let (fixed_force, fixed_imu) = {
+        let (f, i) = robot.fixed_readings();
+        (f.to_vec(), i.clone())
+    };
+    let server = spawn(robot, server_options(&link));
+    let mut client = UdpRobot::connect(server.address, link.clone(), generous()).expect("connects");
+    assert_eq!(client.joint_names().len(), 34);
+    assert!(client.start_posture_rad().iter().all(|&q| q == 0.0));
+    let cycles = 300;
+    let targets = JointTargets {
+        positions_rad: half_sitting.clone(),
+    };
+    for k in 0..cycles {
+        let sensors = client.read_sensors().expect("sensors");
+        assert_eq!(sensors.cycle, k as u64, "ids from 0, one per cycle");
+        assert!((sensors.time_s - 0.005 * k as f64).abs() < 1e-12);
+        if k == 0 {
+            assert_eq!(sensors.force_sensors.len(), 4);
+            for expected in &fixed_force {
+                let got = sensors.force_sensor(&expected.name).expect("by name");
+                assert_eq!(got.force_sensor_n, expected.force_sensor_n);
+                assert_eq!(got.torque_sensor_nm, expected.torque_sensor_nm);
+            }
+            let angle = sensors
+                .imu
+                .orientation_world_imu
+                .angle_to(&fixed_imu.orientation_world_imu);
+            assert!(angle < 1e-12, "IMU through rpy and back: {angle}");
+            assert_eq!(
+                sensors.imu.linear_acceleration_imu_mps2,
+                fixed_imu.linear_acceleration_imu_mps2
+            );
+        }
+        client.write_targets(&targets).expect("sent");
+    }
+    let stats = client.stats().clone();
+    let (server_stats, robot) = server.finish();
+    assert_eq!(stats.accepted, cycles as u64);
+    assert_eq!(stats.controls_sent, cycles as u64);
+    assert_eq!(stats.dropped(), 0, "{stats}");
+    assert_eq!(
+        server_stats.controls_applied, cycles as u64,
+        "{server_stats:?}"
+    );
+    assert_eq!(server_stats.controls_stale, 0);
+    assert_eq!((server_stats.hellos, server_stats.inits), (1, 1));
+    // Half-sitting is 0.72 rad from zero at the knees: the velocity limit shapes the first cycles.
+    assert!(stats.clamped_velocity > 0, "{stats}");
+    assert_eq!(stats.clamped_position, 0);
+    assert_eq!(client.last_targets_rad(), half_sitting.as_slice());
+    assert_eq!(robot.targets_rad(), half_sitting.as_slice());
+    let error = robot
+        .positions_rad()
+        .iter()
+        .zip(&half_sitting)
+        .map(|(q, t)| (q - t).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        error < 1e-3,
+        "joints converge to their targets: {error} rad"
+    );
+}
+
+#[test]
+fn split_ports_and_ignored_joints_held_at_half_sitting() {
+    let (link, half_sitting) = hrp4_link();
+    // The real robot has a joint our model lacks; on the wire it sits between the legs and the chest.
+    let mut order = link.reference_joint_order.clone();
+    order.insert(12, "EXTRA_GRIPPER".into());
+    let mut wire_half_sitting = link.half_sitting_rad.clone();
+    wire_half_sitting.insert("EXTRA_GRIPPER".into(), 0.3);
+    let client_link = LinkModel {
+        half_sitting_rad: wire_half_sitting,
+        ..link.clone()
+    }
+    .with_reference_joint_order(order.clone());
+    // The robot side drives every wire joint, the extra one included.
+    let robot = TestRobot::new(order.clone(), vec![0.0; order.len()], 0.005, 0.02);
+    let options = ServerOptions {
+        control_bind: Some((std::net::Ipv4Addr::LOCALHOST, 0).into()),
+        ..server_options(&link)
+    };
+    let server = spawn(robot, options);
+    let RobotAddress::Split { sensors, control } = server.address else {
+        panic!("split: {:?}", server.address);
+    };
+    assert_ne!(sensors.port(), control.port());
+    let address = RobotAddress::parse(&format!(
+        "udp://127.0.0.1:{}?control_port={}",
+        sensors.port(),
+        control.port()
+    ))
+    .expect("valid");
+    assert_eq!(address, server.address);
+    let mut client = UdpRobot::connect(address, client_link, generous()).expect("connects");
+    assert_eq!(
+        client.joint_names().len(),
+        34,
+        "the controller sees its own joints"
+    );
+    let ids = drive(&mut client, 200, &half_sitting);
+    assert_eq!(ids, (0..200).collect::<Vec<u64>>());
+    let (server_stats, robot) = server.finish();
+    assert_eq!(server_stats.controls_applied, 200, "{server_stats:?}");
+    assert_eq!(
+        robot.targets_rad()[12],
+        0.3,
+        "held at its half-sitting value"
+    );
+    assert!((robot.positions_rad()[12] - 0.3).abs() < 1e-3);
+    assert_eq!(robot.targets_rad()[13], half_sitting[12], "the next joint");
+}
+
+#[test]
+fn lost_sensors_and_controls_are_counted_and_the_robot_holds() {
+    let (link, half_sitting) = hrp4_link();
+    let options = ServerOptions {
+        faults: ServerFaults {
+            drop_sensors: vec![10, 11],
+            drop_controls: vec![20, 21, 22],
+            ..ServerFaults::default()
+        },
+        ..server_options(&link)
+    };
+    let server = spawn(test_robot(&link), options);
+    let mut client = UdpRobot::connect(server.address, link, generous()).expect("connects");
+    let ids = drive(&mut client, 50, &half_sitting);
+    let expected: Vec<u64> = (0..52).filter(|id| *id != 10 && *id != 11).collect();
+    assert_eq!(ids, expected);
+    let stats = client.stats().clone();
+    let (server_stats, _) = server.finish();
+    assert_eq!(stats.missed_sensors, 2, "{stats}");
+    assert_eq!(stats.dropped(), 0);
+    assert_eq!(server_stats.controls_dropped_by_fault, 3);
+    // Held: the two cycles without sensors and the three lost controls (at least: the server may
+    // run one more cycle before it sees the stop).
+    assert!(server_stats.controls_missed >= 5, "{server_stats:?}");
+    assert_eq!(server_stats.controls_applied, 50 - 3);
+}
+
+#[test]
+fn reordered_and_repeated_sensors_are_dropped_as_stale() {
+    let (link, half_sitting) = hrp4_link();
+    let options = ServerOptions {
+        faults: ServerFaults {
+            reorder: vec![5, 30],
+            duplicate: vec![12],
+            ..ServerFaults::default()
+        },
+        ..server_options(&link)
+    };
+    let server = spawn(test_robot(&link), options);
+    let mut client = UdpRobot::connect(server.address, link, generous()).expect("connects");
+    let ids = drive(&mut client, 40, &half_sitting);
+    let expected: Vec<u64> = (0..42).filter(|id| *id != 5 && *id != 30).collect();
+    assert_eq!(ids, expected, "the late ones never reach the controller");
+    let stats = client.stats().clone();
+    server.finish();
+    assert_eq!(stats.dropped_stale, 3, "{stats}");
+    assert_eq!(stats.missed_sensors, 2, "6 and 31 came before 5 and 30");
+    let last = stats.last_drop.expect("a drop");
+    assert_eq!(last.reason, DropReason::Stale);
+    assert_eq!(last.detail, "id 30 after id 31");
+}
+
+#[test]
+fn bad_datagrams_are_counted_by_reason_and_dropped() {
+    let (link, half_sitting) = hrp4_link();
+    let garbage = [
+        (3, Garbage::Truncated),
+        (4, Garbage::Malformed),
+        (5, Garbage::Oversized),
+        (6, Garbage::OtherRobot),
+        (7, Garbage::Foreign),
+        (8, Garbage::Truncated),
+    ];
+    let options = ServerOptions {
+        faults: ServerFaults {
+            garbage: garbage.to_vec(),
+            ..ServerFaults::default()
+        },
+        ..server_options(&link)
+    };
+    let server = spawn(test_robot(&link), options);
+    let mut client = UdpRobot::connect(server.address, link, generous()).expect("connects");
+    let ids = drive(&mut client, 20, &half_sitting);
+    assert_eq!(ids, (0..20).collect::<Vec<u64>>());
+    // Datagrams sent before the last sensors read may still be queued: read one more cycle.
+    client.read_sensors().expect("sensors");
+    let stats = client.stats().clone();
+    let (server_stats, _) = server.finish();
+    assert_eq!(
+        (
+            stats.dropped_truncated,
+            stats.dropped_malformed,
+            stats.dropped_oversized,
+            stats.dropped_unknown_robot,
+            stats.dropped_foreign,
+        ),
+        (2, 1, 1, 1, 1),
+        "{stats}"
+    );
+    assert_eq!(stats.dropped(), 6);
+    assert_eq!(
+        stats.received,
+        21 + 1 + 6,
+        "hello answer, 21 streamed, 6 bad"
+    );
+    let last = stats.last_drop.expect("a drop");
+    assert_eq!(last.reason, DropReason::Truncated);
+    assert!(last.detail.starts_with("414 bytes: "), "{}", last.detail);
+    assert_eq!(server_stats.controls_applied, 20);
+}
+
+#[test]
+fn a_silent_robot_is_a_timeout_within_the_watchdog_budget() {
+    let (link, half_sitting) = hrp4_link();
+    let options = ServerOptions {
+        realtime: true,
+        faults: ServerFaults {
+            silent_from: Some(30),
+            ..ServerFaults::default()
+        },
+        ..server_options(&link)
+    };
+    let server = spawn(test_robot(&link), options);
+    let budget_cycles = 10;
+    let options = UdpRobotOptions {
+        watchdog_cycles: budget_cycles,
+        ..UdpRobotOptions::default()
+    };
+    let budget = options.watchdog_budget();
+    assert_eq!(budget, Duration::from_millis(50));
+    let mut client = UdpRobot::connect(server.address, link, options).expect("connects");
+    let targets = JointTargets {
+        positions_rad: half_sitting,
+    };
+    let mut last_valid = Instant::now();
+    let mut accepted = 0;
+    let error = loop {
+        match client.read_sensors() {
+            Ok(_) => {
+                last_valid = Instant::now();
+                accepted += 1;
+                client.write_targets(&targets).expect("sent");
+            }
+            Err(error) => break error,
+        }
+    };
+    let waited = last_valid.elapsed();
+    server.finish();
+    assert_eq!(accepted, 30);
+    let BackendError::Timeout(message) = error else {
+        panic!("{error}");
+    };
+    assert!(message.contains("watchdog: 10 cycles of 5 ms"), "{message}");
+    assert!(waited >= budget, "{waited:?}");
+    assert!(
+        waited < budget + Duration::from_millis(450),
+        "timed out {waited:?} after the last sensors, budget {budget:?}"
+    );
+    eprintln!("silent robot: Timeout {waited:?} after the last sensors (budget {budget:?})");
+}
+
+#[test]
+fn dry_run_sends_the_measured_encoders_back() {
+    let (link, half_sitting) = hrp4_link();
+    let names: Vec<String> = link.joints.iter().map(|j| j.name.clone()).collect();
+    let start: Vec<f64> = (0..names.len()).map(|k| 0.01 * k as f64 - 0.1).collect();
+    let robot = TestRobot::new(names, start.clone(), 0.005, 0.02);
+    let server = spawn(robot, server_options(&link));
+    let options = UdpRobotOptions {
+        dry_run: true,
+        ..generous()
+    };
+    let mut client = UdpRobot::connect(server.address, link, options).expect("connects");
+    drive(&mut client, 30, &half_sitting);
+    let (server_stats, robot) = server.finish();
+    assert_eq!(server_stats.controls_applied, 30);
+    assert_eq!(robot.positions_rad(), start.as_slice(), "the robot held");
+}
+
+#[test]
+fn bad_targets_and_misuse_are_errors_not_datagrams() {
+    let (link, half_sitting) = hrp4_link();
+    let server = spawn(test_robot(&link), server_options(&link));
+    let mut client = UdpRobot::connect(server.address, link, generous()).expect("connects");
+    client.read_sensors().expect("sensors");
+    let error = |client: &mut UdpRobot, positions_rad: Vec<f64>| match client
+        .write_targets(&JointTargets { positions_rad })
+    {
+        Err(BackendError::InvalidTargets(message)) => message,
+        other => panic!("{other:?}"),
+    };
+    assert_eq!(
+        error(&mut client, vec![0.0; 3]),
+        "3 joint targets, the robot has 34 controlled joints"
+    );
+    let mut nan = half_sitting.clone();
+    nan[3] = f64::NAN;
+    let message = error(&mut client, nan);
+    assert!(
+        message.contains(&format!("joint `{}` (index 3)", client.joint_names()[3])),
+        "{message}"
+    );
+    client
+        .write_targets(&JointTargets {
+            positions_rad: half_sitting.clone(),
+        })
+        .expect("sent");
+    assert!(error(&mut client, half_sitting).contains("call read_sensors"));
+    assert_eq!(client.stats().controls_sent, 1);
+    server.finish();
+}
+
+#[test]
+fn a_robot_that_does_not_fit_the_model_fails_the_handshake() {
+    let (link, _) = hrp4_link();
+    let robot = TestRobot::new(
+        vec!["a".into(), "b".into(), "c".into()],
+        vec![0.0; 3],
+        0.005,
+        0.02,
+    );
+    let server = spawn(robot, server_options(&link));
+    let error = UdpRobot::connect(server.address, link, generous()).expect_err("mismatch");
+    assert!(
+        error
+            .to_string()
+            .contains("the robot's sensors do not fit the model: 3 encoders, the reference joint order has 34"),
+        "{error}"
+    );
+    server.finish();
+}
+
+#[test]
+fn nobody_answering_the_hello_is_a_handshake_error() {
+    let (link, _) = hrp4_link();
+    let silent = UdpSocket::bind("127.0.0.1:0").expect("bind");
+    let address = RobotAddress::Single(silent.local_addr().expect("bound"));
+    let options = UdpRobotOptions {
+        handshake_timeout_s: 0.05,
+        handshake_attempts: 2,
+        ..UdpRobotOptions::default()
+    };
+    let start = Instant::now();
+    let error = UdpRobot::connect(address, link, options).expect_err("silent");
+    assert!(start.elapsed() >= Duration::from_millis(100));
+    assert!(
+        error
+            .to_string()
+            .contains("no sensors datagram of robot `hrp4` answered 2 hello(s)"),
+        "{error}"
+    );
+    // The robot saw both hellos, exactly 4 bytes FF.
+    let mut buffer = [0u8; 16];
+    for _ in 0..2 {
+        let (length, _) = silent.recv_from(&mut buffer).expect("a hello");
+        assert_eq!(&buffer[..length], &HELLO);
+    }
+}
+
+/// A robot driven by the test, one datagram at a time.
+struct ManualRobot {
+    socket: UdpSocket,
+    client: SocketAddr,
+    datagram: SensorsDatagram,
+    bytes: Vec<u8>,
+}
+
+impl ManualRobot {
+    /// Binds, lets `connect` run in a thread, answers its hello and waits for its init.
+    fn connect(link: &LinkModel, options: UdpRobotOptions) -> (Self, UdpRobot) {
+        let socket = UdpSocket::bind("127.0.0.1:0").expect("bind");
+        socket
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .expect("timeout");
+        let address = RobotAddress::Single(socket.local_addr().expect("bound"));
+        let client_link = link.clone();
+        let thread = std::thread::spawn(move || UdpRobot::connect(address, client_link, options));
+        let mut buffer = [0u8; 2048];
+        let (length, client) = socket.recv_from(&mut buffer).expect("hello");
+        assert_eq!(&buffer[..length], &HELLO);
+        let message = SensorsMessage {
+            encoders: vec![0.0; link.reference_joint_order.len()],
+            force_sensors: link
+                .force_sensors
+                .iter()
+                .map(|s| ForceSensorReading {
+                    name: s.wire_name.clone(),
+                    wrench: [0.0; 6],
+                })
+                .collect(),
+            ..SensorsMessage::default()
+        };
+        let mut robot = Self {
+            socket,
+            client,
+            datagram: SensorsDatagram::single("hrp4", message),
+            bytes: Vec::new(),
+        };
+        robot.send(77);
+        let (length, _) = robot.socket.recv_from(&mut buffer).expect("init");
+        assert_eq!(&buffer[..length], &INIT);
+        let client = thread.join().expect("thread").expect("connects");
+        (robot, client)
+    }
+
+    fn send(&mut self, id: u64) {
+        self.datagram.robots[0].message.id = id;
+        encode_sensors(&self.datagram, &mut self.bytes).expect("finite");
+        self.socket.send_to(&self.bytes, self.client).expect("send");
+    }
+
+    /// The control datagram answering the last sensors.
+    fn control(&self) -> ControlDatagram {
+        let mut buffer = [0u8; 2048];
+        let (length, _) = self.socket.recv_from(&mut buffer).expect("control");
+        decode_control(&buffer[..length]).expect("valid control")
+    }
+}
+
+#[test]
+fn ids_jumping_beyond_the_tolerance_or_going_back_are_link_errors() {
+    let (link, half_sitting) = hrp4_link();
+    let targets = JointTargets {
+        positions_rad: half_sitting,
+    };
+    let options = UdpRobotOptions {
+        max_missed_sensors: 4,
+        reorder_window: 16,
+        ..generous()
+    };
+    let (mut robot, mut client) = ManualRobot::connect(&link, options.clone());
+    for id in [0, 1, 2, 7] {
+        // 3 → 7 skips 4 ids: tolerated.
+        robot.send(id);
+        assert_eq!(client.read_sensors().expect("sensors").cycle, id);
+        client.write_targets(&targets).expect("sent");
+        let control = robot.control();
+        assert_eq!(control.robots[0].message.id, id, "the id is echoed");
+        assert_eq!(control.robots[0].message.joint_positions.len(), 34);
+    }
+    assert_eq!(client.stats().missed_sensors, 4);
+    robot.send(13); // skips 5
+    let Err(BackendError::Link(message)) = client.read_sensors() else {
+        panic!("a jump of 5");
+    };
+    assert!(
+        message.contains("ids jumped to 13: 5 datagrams missed, more than the 4 tolerated"),
+        "{message}"
+    );
+
+    let (mut robot, mut client) = ManualRobot::connect(&link, options);
+    for id in 0..=20 {
+        robot.send(id);
+        client.read_sensors().expect("sensors");
+        client.write_targets(&targets).expect("sent");
+        robot.control();
+    }
+    robot.send(4); // 16 below: late, dropped
+    robot.send(21);
+    assert_eq!(client.read_sensors().expect("sensors").cycle, 21);
+    assert_eq!(client.stats().dropped_stale, 1);
+    client.write_targets(&targets).expect("sent");
+    robot.send(2); // 19 below: the robot restarted
+    let Err(BackendError::Link(message)) = client.read_sensors() else {
+        panic!("a reset");
+    };
+    assert!(
+        message.contains("sensors id went back from 21 to 2"),
+        "{message}"
+    );
+}
