@@ -658,6 +658,55 @@ mod tests {
     }
 
     #[test]
+    fn inspect_changes_nothing_until_accepted() {
+        let mut link = ControllerLink::new();
+        let mut robot = ScriptedRobot::new("hrp4", 2);
+        connect(&mut link, &mut robot);
+        let mut out = Vec::new();
+        for _ in 0..3 {
+            link.on_datagram(&robot.tick()).expect("valid");
+            link.reply(&mut control_for("hrp4", 2, 0), &mut out)
+                .expect("answerable");
+        }
+        assert_eq!(link.last_id(), Some(2));
+        // A late datagram (id 1 again) is inspected, found stale, not accepted.
+        robot.next_id = 1;
+        let late = robot.tick();
+        assert_eq!(
+            link.inspect(&late),
+            Ok(Event::Sensors {
+                id: 1,
+                continuity: IdContinuity::Reset { previous_id: 2 },
+                previous_unanswered: false,
+            })
+        );
+        assert_eq!(link.inspected().map(|d| d.robots[0].message.id), Some(1));
+        assert_eq!(link.last_id(), Some(2));
+        assert_eq!(link.sensors().robots[0].message.id, 2);
+        assert_eq!(link.continuity(3), IdContinuity::Next);
+        // The next one is taken in as if the late one never came.
+        robot.next_id = 3;
+        let next = robot.tick();
+        link.inspect(&next).expect("valid");
+        assert_eq!(
+            link.accept(),
+            Some(Event::Sensors {
+                id: 3,
+                continuity: IdContinuity::Next,
+                previous_unanswered: false,
+            })
+        );
+        assert_eq!(link.accept(), None, "accepted once");
+        assert_eq!(link.inspected(), None);
+        assert_eq!(link.sensors().robots[0].message.id, 3);
+        // A bad datagram clears what was inspected.
+        link.inspect(&robot.tick()).expect("valid");
+        assert!(link.inspect(&[0; 3]).is_err());
+        assert_eq!(link.accept(), None);
+        assert_eq!(link.missed_replies(), 0);
+    }
+
+    #[test]
     fn classify_reads_the_length_only() {
         assert_eq!(classify(&HELLO), Incoming::Hello);
         assert_eq!(classify(&[0; 4]), Incoming::Hello);

@@ -41,6 +41,8 @@ fn test_robot(link: &LinkModel) -> TestRobot {
 fn server_options(link: &LinkModel) -> ServerOptions {
     ServerOptions {
         realtime: false,
+        // 100 ms: a controller descheduled on a loaded machine is not a lost control.
+        control_timeout_cycles: 20,
         force_sensor_wire_names: link.force_sensors.clone(),
         ..ServerOptions::loopback()
     }
@@ -324,6 +326,7 @@ fn a_silent_robot_is_a_timeout_within_the_watchdog_budget() {
     let (link, half_sitting) = hrp4_link();
     let options = ServerOptions {
         realtime: true,
+        control_timeout_cycles: 1,
         faults: ServerFaults {
             silent_from: Some(30),
             ..ServerFaults::default()
@@ -367,6 +370,46 @@ fn a_silent_robot_is_a_timeout_within_the_watchdog_budget() {
         "timed out {waited:?} after the last sensors, budget {budget:?}"
     );
     eprintln!("silent robot: Timeout {waited:?} after the last sensors (budget {budget:?})");
+}
+
+#[test]
+fn targets_reach_the_robot_within_position_and_velocity_limits() {
+    let (link, half_sitting) = hrp4_link();
+    let server = spawn(test_robot(&link), server_options(&link));
+    let mut client = UdpRobot::connect(server.address, link.clone(), generous()).expect("connects");
+    // The knee far beyond its upper limit, every other joint at half-sitting.
+    let knee = link
+        .joints
+        .iter()
+        .position(|j| j.name == "R_KNEE_P")
+        .expect("a knee");
+    let limits = &link.joints[knee];
+    let mut wanted = half_sitting.clone();
+    wanted[knee] = limits.upper_rad + 1.0;
+    let targets = JointTargets {
+        positions_rad: wanted,
+    };
+    let max_step_rad = limits.velocity_radps * 0.005;
+    let mut previous = 0.0;
+    let mut steps_at_the_limit = 0;
+    for _ in 0..400 {
+        client.read_sensors().expect("sensors");
+        client.write_targets(&targets).expect("sent");
+        let sent = client.last_targets_rad()[knee];
+        assert!(sent <= limits.upper_rad);
+        assert!((sent - previous).abs() <= max_step_rad + 1e-12);
+        if sent - previous >= max_step_rad - 1e-12 {
+            steps_at_the_limit += 1;
+        }
+        previous = sent;
+    }
+    let stats = client.stats().clone();
+    let (_, robot) = server.finish();
+    assert_eq!(robot.targets_rad()[knee], limits.upper_rad);
+    let cycles_to_the_limit = (limits.upper_rad / max_step_rad).floor() as u64;
+    assert_eq!(steps_at_the_limit, cycles_to_the_limit);
+    assert!(stats.clamped_position >= 400, "{stats}");
+    assert!(stats.clamped_velocity >= cycles_to_the_limit, "{stats}");
 }
 
 #[test]

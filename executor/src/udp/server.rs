@@ -80,6 +80,9 @@ pub struct ServerOptions {
     /// as soon as the control arrives (tests, benchmarks). A missing control is awaited one period
     /// either way.
     pub realtime: bool,
+    /// How long a cycle waits for its control datagram, in control periods (the robot: 1). Tests on a
+    /// loaded machine wait longer, so that a descheduled controller is not counted as a lost control.
+    pub control_timeout_cycles: u32,
     /// Stop after this many streamed cycles.
     pub max_cycles: Option<u64>,
     pub faults: ServerFaults,
@@ -96,6 +99,7 @@ impl ServerOptions {
             half_sitting_rad: BTreeMap::new(),
             force_sensor_wire_names: Vec::new(),
             realtime: true,
+            control_timeout_cycles: 1,
             max_cycles: None,
             faults: ServerFaults::default(),
         }
@@ -342,7 +346,7 @@ impl<R: Robot> RobotServer<R> {
         };
         self.encode(id)?;
         self.send_with_faults(id, client)?;
-        let deadline = start + self.period;
+        let deadline = start + self.period * self.options.control_timeout_cycles.max(1);
         let mut applied = false;
         while !applied {
             match self.receive_until(deadline, Some(id))? {
@@ -364,7 +368,7 @@ impl<R: Robot> RobotServer<R> {
             id + 1
         };
         if self.options.realtime {
-            if let Some(rest) = deadline.checked_duration_since(Instant::now()) {
+            if let Some(rest) = (start + self.period).checked_duration_since(Instant::now()) {
                 std::thread::sleep(rest);
             }
         }
