@@ -622,3 +622,76 @@ fn ids_jumping_beyond_the_tolerance_or_going_back_are_link_errors() {
         "{message}"
     );
 }
+
+#[test]
+fn random_bytes_between_valid_sensors_are_all_dropped_never_an_error() {
+    let (link, half_sitting) = hrp4_link();
+    let targets = JointTargets {
+        positions_rad: half_sitting,
+    };
+    let (mut robot, mut client) = ManualRobot::connect(&link, generous());
+    // A fixed-seed linear congruential generator (Knuth's MMIX constants): reproducible garbage.
+    let mut state: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        state >> 33
+    };
+    let valid_length = {
+        robot.datagram.robots[0].message.id = 0;
+        let mut bytes = Vec::new();
+        encode_sensors(&robot.datagram, &mut bytes).expect("finite");
+        bytes.len()
+    };
+    let mut sent_garbage = 0;
+    for id in 0..100 {
+        for _ in 0..3 {
+            // Random lengths around the valid one, random bytes; or a valid datagram with a few
+            // bytes flipped (mostly a non-finite number, a bad count or a wrong shape), but not
+            // in its id: the protocol has no checksum, so a corrupted id is a jump (a link error
+            // by design; UDP's own checksum keeps the network from corrupting it).
+            let bytes: Vec<u8> = if next() % 2 == 0 {
+                let length = (next() as usize) % (2 * valid_length);
+                (0..length).map(|_| next() as u8).collect()
+            } else {
+                robot.datagram.robots[0].message.id = id;
+                let mut bytes = Vec::new();
+                encode_sensors(&robot.datagram, &mut bytes).expect("finite");
+                // nRobots (8), name length (8), "hrp4" (4), then the id (8).
+                let id_bytes = 20..28;
+                for _ in 0..4 {
+                    let k = (next() as usize) % bytes.len();
+                    if !id_bytes.contains(&k) {
+                        bytes[k] ^= 0xFF;
+                    }
+                }
+                bytes
+            };
+            robot.socket.send_to(&bytes, robot.client).expect("send");
+            sent_garbage += 1;
+        }
+        robot.send(id);
+        // A flipped copy may have been valid (a flipped name byte is still a name, a flipped
+        // encoder is still a number): the controller takes it if its id is new, and the real
+        // datagram is then stale. Either way one valid datagram per id.
+        let sensors = client.read_sensors().expect("never an error");
+        assert!(sensors.cycle <= id);
+        client.write_targets(&targets).expect("sent");
+        robot.control();
+    }
+    let stats = client.stats().clone();
+    assert_eq!(stats.accepted, 100, "{stats}");
+    // Every datagram received was the hello's answer, accepted, or dropped with a reason; the last
+    // few may still be queued.
+    assert_eq!(
+        stats.received,
+        1 + stats.accepted + stats.dropped(),
+        "{stats}"
+    );
+    assert!(stats.received + 3 >= 1 + 100 + sent_garbage, "{stats}");
+    assert!(
+        stats.dropped_truncated > 0 && stats.dropped_malformed > 0,
+        "{stats}"
+    );
+}
