@@ -695,3 +695,41 @@ fn random_bytes_between_valid_sensors_are_all_dropped_never_an_error() {
         "{stats}"
     );
 }
+
+#[test]
+fn a_late_controller_answers_the_newest_sensors_not_a_queue() {
+    let (link, half_sitting) = hrp4_link();
+    let targets = JointTargets {
+        positions_rad: half_sitting,
+    };
+    let (mut robot, mut client) = ManualRobot::connect(&link, generous());
+    robot.send(0);
+    client.read_sensors().expect("sensors");
+    client.write_targets(&targets).expect("sent");
+    assert_eq!(robot.control().robots[0].message.id, 0);
+    // The controller was late: three cycles are waiting.
+    for id in 1..=3 {
+        robot.send(id);
+    }
+    std::thread::sleep(Duration::from_millis(20)); // all three are in the socket's queue
+    assert_eq!(client.read_sensors().expect("sensors").cycle, 3);
+    client.write_targets(&targets).expect("sent");
+    assert_eq!(
+        robot.control().robots[0].message.id,
+        3,
+        "the newest is answered"
+    );
+    let stats = client.stats();
+    assert_eq!(
+        (
+            stats.accepted,
+            stats.superseded_sensors,
+            stats.unanswered_sensors
+        ),
+        (4, 2, 2),
+        "{stats}"
+    );
+    // And the stream goes on from there.
+    robot.send(4);
+    assert_eq!(client.read_sensors().expect("sensors").cycle, 4);
+}

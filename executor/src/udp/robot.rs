@@ -355,22 +355,9 @@ impl UdpRobot {
             self.socket.set_read_timeout(Some(remaining))?;
             match self.socket.recv_from(&mut self.receive_buffer) {
                 Ok((length, from)) => {
-                    self.stats.received += 1;
-                    if from != self.address.sensors() {
-                        let expected = self.address.sensors();
-                        self.stats.drop_datagram(DropReason::Foreign, || {
-                            format!("{length} bytes from {from}, not the robot's {expected}")
-                        });
-                        continue;
+                    if let Some(length) = self.screen(length, from) {
+                        return Ok(Some(length));
                     }
-                    if length > self.options.max_datagram_bytes {
-                        let max = self.options.max_datagram_bytes;
-                        self.stats.drop_datagram(DropReason::Oversized, || {
-                            format!("a datagram longer than {max} bytes")
-                        });
-                        continue;
-                    }
-                    return Ok(Some(length));
                 }
                 Err(e)
                     if matches!(
@@ -380,17 +367,7 @@ impl UdpRobot {
                 {
                     continue
                 }
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        io::ErrorKind::ConnectionReset
-                            | io::ErrorKind::ConnectionRefused
-                            | io::ErrorKind::Interrupted
-                    ) =>
-                {
-                    self.stats.receive_errors += 1;
-                    continue;
-                }
+                Err(e) if is_transient(&e) => self.stats.receive_errors += 1,
                 Err(e) => return Err(e),
             }
         }
@@ -438,6 +415,123 @@ impl UdpRobot {
         false
     }
 
+    /// Takes in the received datagram if it is our robot's next valid sensors (converted into
+    /// `self.sensors`); drops and counts it otherwise. An id jump beyond the tolerance or a reset is
+    /// an error.
+    fn take(&mut self, length: usize) -> Result<bool, BackendError> {
+        let Some(event) = self.inspect_datagram(length) else {
+            return Ok(false);
+        };
+        let Event::Sensors {
+            id,
+            continuity,
+            previous_unanswered,
+        } = event
+        else {
+            // A second answer to a hello: not a streamed datagram.
+            self.stats.drop_datagram(DropReason::Stale, || {
+                "an answer to a hello after the init".into()
+            });
+            return Ok(false);
+        };
+        if !self.inspected_has_our_robot() {
+            return Ok(false);
+        }
+        let mut missed = 0;
+        match continuity {
+            IdContinuity::Start | IdContinuity::StartNotZero | IdContinuity::Next => {}
+            IdContinuity::Jump { missed: m } if m <= self.options.max_missed_sensors => missed = m,
+            IdContinuity::Jump { missed } => {
+                return Err(BackendError::Link(format!(
+                    "sensors ids jumped to {id}: {missed} datagrams missed, more than the {} \
+                     tolerated (max_missed_sensors); {}",
+                    self.options.max_missed_sensors, self.stats
+                )));
+            }
+            IdContinuity::Reset { previous_id }
+                if previous_id - id <= self.options.reorder_window =>
+            {
+                self.stats.drop_datagram(DropReason::Stale, || {
+                    format!("id {id} after id {previous_id}")
+                });
+                return Ok(false);
+            }
+            IdContinuity::Reset { previous_id } => {
+                return Err(BackendError::Link(format!(
+                    "sensors id went back from {previous_id} to {id}, more than the reorder \
+                     window of {}: the robot restarted its ids; {}",
+                    self.options.reorder_window, self.stats
+                )));
+            }
+        }
+        let Some(message) = self
+            .link
+            .inspected()
+            .and_then(|d| d.robot(&self.options.robot_name))
+        else {
+            return Ok(false); // checked above
+        };
+        if let Err(mismatch) = sensors_from_wire(
+            message,
+            &self.joints,
+            &self.model.force_sensors,
+            self.options.control_period_s,
+            &mut self.sensors,
+        ) {
+            self.stats
+                .drop_datagram(DropReason::Mismatch, || format!("id {id}: {mismatch}"));
+            return Ok(false);
+        }
+        self.link.accept();
+        self.stats.missed_sensors += missed;
+        if previous_unanswered {
+            self.stats.unanswered_sensors += 1;
+        }
+        self.stats.accepted += 1;
+        Ok(true)
+    }
+
+    /// A datagram already waiting, without blocking (see [`Self::receive_until`]).
+    fn try_receive(&mut self) -> Result<Option<usize>, BackendError> {
+        let link_error = |e: io::Error| BackendError::Link(format!("receive: {e}"));
+        self.socket.set_nonblocking(true).map_err(link_error)?;
+        let result = loop {
+            match self.socket.recv_from(&mut self.receive_buffer) {
+                Ok((length, from)) => {
+                    if let Some(length) = self.screen(length, from) {
+                        break Ok(Some(length));
+                    }
+                }
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => break Ok(None),
+                Err(e) if is_transient(&e) => self.stats.receive_errors += 1,
+                Err(e) => break Err(link_error(e)),
+            }
+        };
+        self.socket.set_nonblocking(false).map_err(link_error)?;
+        result
+    }
+
+    /// Counts a received datagram; drops (and counts) it when it comes from elsewhere than the
+    /// robot's sensors address or is oversized.
+    fn screen(&mut self, length: usize, from: SocketAddr) -> Option<usize> {
+        self.stats.received += 1;
+        let expected = self.address.sensors();
+        if from != expected {
+            self.stats.drop_datagram(DropReason::Foreign, || {
+                format!("{length} bytes from {from}, not the robot's {expected}")
+            });
+            return None;
+        }
+        let max = self.options.max_datagram_bytes;
+        if length > max {
+            self.stats.drop_datagram(DropReason::Oversized, || {
+                format!("a datagram longer than {max} bytes")
+            });
+            return None;
+        }
+        Some(length)
+    }
+
     fn timeout_error(&self, now: Instant) -> BackendError {
         let silent = self.watchdog.silent_for(now);
         BackendError::Timeout(format!(
@@ -462,6 +556,7 @@ impl Robot for UdpRobot {
     }
 
     fn read_sensors(&mut self) -> Result<&Sensors, BackendError> {
+        // The next valid sensors datagram, within the watchdog's budget.
         loop {
             let now = Instant::now();
             let Some(remaining) = self.watchdog.remaining(now) else {
@@ -474,81 +569,19 @@ impl Robot for UdpRobot {
             let Some(length) = received else {
                 continue; // the watchdog decides at the top of the loop
             };
-            let Some(event) = self.inspect_datagram(length) else {
-                continue;
-            };
-            let Event::Sensors {
-                id,
-                continuity,
-                previous_unanswered,
-            } = event
-            else {
-                // A second answer to a hello: not a streamed datagram.
-                self.stats.drop_datagram(DropReason::Stale, || {
-                    "an answer to a hello after the init".into()
-                });
-                continue;
-            };
-            if !self.inspected_has_our_robot() {
-                continue;
+            if self.take(length)? {
+                break;
             }
-            match continuity {
-                IdContinuity::Start | IdContinuity::StartNotZero | IdContinuity::Next => {}
-                IdContinuity::Jump { missed } if missed <= self.options.max_missed_sensors => {
-                    self.stats.missed_sensors += missed;
-                }
-                IdContinuity::Jump { missed } => {
-                    return Err(BackendError::Link(format!(
-                        "sensors ids jumped to {id}: {missed} datagrams missed, more than the {} \
-                         tolerated (max_missed_sensors); {}",
-                        self.options.max_missed_sensors, self.stats
-                    )));
-                }
-                IdContinuity::Reset { previous_id }
-                    if previous_id - id <= self.options.reorder_window =>
-                {
-                    self.stats.drop_datagram(DropReason::Stale, || {
-                        format!("id {id} after id {previous_id}")
-                    });
-                    continue;
-                }
-                IdContinuity::Reset { previous_id } => {
-                    return Err(BackendError::Link(format!(
-                        "sensors id went back from {previous_id} to {id}, more than the reorder \
-                         window of {}: the robot restarted its ids; {}",
-                        self.options.reorder_window, self.stats
-                    )));
-                }
-            }
-            let Some(message) = self
-                .link
-                .inspected()
-                .and_then(|d| d.robot(&self.options.robot_name))
-            else {
-                continue; // checked above
-            };
-            if let Err(mismatch) = sensors_from_wire(
-                message,
-                &self.joints,
-                &self.model.force_sensors,
-                self.options.control_period_s,
-                &mut self.sensors,
-            ) {
-                self.stats
-                    .drop_datagram(DropReason::Mismatch, || format!("id {id}: {mismatch}"));
-                continue;
-            }
-            self.link.accept();
-            if previous_unanswered {
-                self.stats.unanswered_sensors += 1;
-            }
-            self.stats.accepted += 1;
-            if self.stats.accepted == 1 {
-                self.watchdog = Watchdog::new(self.options.watchdog_budget(), now);
-            }
-            self.watchdog.feed(Instant::now());
-            return Ok(&self.sensors);
         }
+        // A newer one already waiting supersedes it: the controller answers the robot's latest
+        // cycle, never falls behind a queue.
+        while let Some(length) = self.try_receive()? {
+            if self.take(length)? {
+                self.stats.superseded_sensors += 1;
+            }
+        }
+        self.watchdog = Watchdog::new(self.options.watchdog_budget(), Instant::now());
+        Ok(&self.sensors)
     }
 
     fn write_targets(&mut self, targets: &JointTargets) -> Result<(), BackendError> {
@@ -620,4 +653,15 @@ impl Robot for UdpRobot {
         self.stats.controls_sent += 1;
         Ok(())
     }
+}
+
+/// Receive errors that say nothing about the link's health: an interrupted call, or an ICMP error of
+/// an earlier send reported on this socket (Windows reports port-unreachable on unconnected sockets).
+fn is_transient(error: &io::Error) -> bool {
+    matches!(
+        error.kind(),
+        io::ErrorKind::ConnectionReset
+            | io::ErrorKind::ConnectionRefused
+            | io::ErrorKind::Interrupted
+    )
 }

@@ -47,8 +47,12 @@ pub struct DropRecord {
 pub struct LinkStats {
     /// Datagrams received (any source, any content).
     pub received: u64,
-    /// Sensors datagrams taken in (one per [`crate::backend::Robot::read_sensors`] that succeeded).
+    /// Sensors datagrams taken in: one per [`crate::backend::Robot::read_sensors`] that succeeded,
+    /// plus the superseded ones.
     pub accepted: u64,
+    /// Sensors datagrams taken in but never returned: a newer one was already waiting when
+    /// `read_sensors` got them (the controller was late; it answers the newest).
+    pub superseded_sensors: u64,
     /// Control datagrams sent.
     pub controls_sent: u64,
     /// Sensors ids skipped (lost or never sent), within the tolerated jump.
@@ -109,11 +113,13 @@ impl fmt::Display for LinkStats {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{} received, {} accepted, {} controls sent, {} sensors missed, {} unanswered; dropped: \
+            "{} received, {} accepted, {} superseded, {} controls sent, {} sensors missed, \
+             {} unanswered; dropped: \
              {} truncated, {} malformed, {} oversized, {} foreign, {} unknown robot, {} mismatch, \
              {} stale; clamped: {} position, {} velocity",
             self.received,
             self.accepted,
+            self.superseded_sensors,
             self.controls_sent,
             self.missed_sensors,
             self.unanswered_sensors,
