@@ -733,3 +733,20 @@ fn a_late_controller_answers_the_newest_sensors_not_a_queue() {
     robot.send(4);
     assert_eq!(client.read_sensors().expect("sensors").cycle, 4);
 }
+
+#[test]
+fn a_second_answer_to_a_hello_after_the_init_is_not_the_stream() {
+    let (link, half_sitting) = hrp4_link();
+    let (mut robot, mut client) = ManualRobot::connect(&link, generous());
+    robot.send(77); // the answer to a retried hello, late (the first answer had id 77 too)
+    robot.send(0);
+    assert_eq!(client.read_sensors().expect("sensors").cycle, 0);
+    let stats = client.stats();
+    assert_eq!(stats.dropped_stale, 1, "{stats}");
+    client
+        .write_targets(&JointTargets {
+            positions_rad: half_sitting,
+        })
+        .expect("sent");
+    assert_eq!(robot.control().robots[0].message.id, 0);
+}

@@ -1,8 +1,10 @@
 //! [`UdpRobot`]: the real robot behind its mc_udp link, as a [`Robot`] backend.
 //!
 //! [`UdpRobot::connect`] runs the handshake (hello, the robot's one sensors datagram, init); then each
-//! cycle [`Robot::read_sensors`] blocks until the next valid sensors datagram and
-//! [`Robot::write_targets`] answers it with one control datagram echoing its id. On the way:
+//! cycle [`Robot::read_sensors`] blocks until the next valid sensors datagram (the newest, when the
+//! controller was late and several are waiting) and [`Robot::write_targets`] answers it with one
+//! control datagram echoing its id. `Sensors::cycle` is the robot's id (0 at the first streamed
+//! cycle), `Sensors::time_s` is `id × control_period_s`. On the way:
 //! - datagrams that are not valid sensors of our robot (truncated, malformed, oversized, from another
 //!   address, another robot's, the wrong shape) and stale ones (an id not above the latest, within the
 //!   reorder window) are dropped and counted in [`LinkStats`], never an error;
@@ -164,6 +166,8 @@ pub struct UdpRobot {
     stats: LinkStats,
     /// The controlled joints' encoders in the robot's answer to the hello.
     start_posture_rad: Vec<f64>,
+    /// The id of the robot's answer to the hello.
+    hello_answer_id: u64,
     sensors: Sensors,
     /// Receive buffer, one byte longer than the longest datagram accepted.
     receive_buffer: Vec<u8>,
@@ -218,6 +222,7 @@ impl UdpRobot {
             joints,
             stats: LinkStats::default(),
             start_posture_rad: Vec::new(),
+            hello_answer_id: 0,
             sensors: empty_sensors(),
             targets_rad: Vec::new(),
             send_buffer: Vec::new(),
@@ -267,6 +272,7 @@ impl UdpRobot {
                 }
                 self.joints
                     .gather(&message.encoders, &mut self.start_posture_rad);
+                self.hello_answer_id = message.id;
                 self.link.accept();
                 self.limiter.restart(&self.start_posture_rad);
                 self.send(&INIT).map_err(|source| UdpError::Io {
@@ -435,6 +441,14 @@ impl UdpRobot {
             return Ok(false);
         };
         if !self.inspected_has_our_robot() {
+            return Ok(false);
+        }
+        if self.stats.accepted == 0 && id == self.hello_answer_id && id != 0 {
+            // The robot answers every hello: after a retried hello, a second answer may come
+            // after the init. (An answer with id 0 cannot be told from the stream's first.)
+            self.stats.drop_datagram(DropReason::Stale, || {
+                format!("id {id}: another answer to a hello")
+            });
             return Ok(false);
         }
         let mut missed = 0;
