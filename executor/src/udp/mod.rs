@@ -7,6 +7,41 @@
 //! (port 4444 on HRP-4) and takes control datagrams (port 4445); one message per datagram, no header,
 //! no checksum. Written from the project's description of the protocol (its layout, handshake and
 //! worked sizes), not from mc_udp's code.
+//!
+//! Wiring (what `executor run PLAN --robot udp://HOST:PORT [--dry-run]` and `executor serve-sim
+//! [--port P]` do):
+//!
+//! ```no_run
+//! use std::sync::atomic::AtomicBool;
+//! use executor::backend::Robot;
+//! use executor::udp::{LinkModel, RobotServer, ServerOptions, UdpRobot, UdpRobotOptions};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let robot = planner::robot::load_robot(
+//!     "environments/robots/hrp4/hrp4.robot.json".as_ref(),
+//!     &Default::default(),
+//! )?;
+//! let link = LinkModel::from_robot(&robot);
+//!
+//! // The controller's end: a `Robot` backend.
+//! let options = UdpRobotOptions { dry_run: false, ..UdpRobotOptions::default() };
+//! let mut hrp4 = UdpRobot::connect_to("udp://127.0.0.1:4444", link.clone(), options)?;
+//! let start_rad = hrp4.start_posture_rad().to_vec(); // interpolate from here
+//! let sensors = hrp4.read_sensors()?;
+//! # let _ = (start_rad, sensors);
+//!
+//! // The robot's end, for any backend (here the scripted test robot; serve-sim: the simulator).
+//! let names: Vec<String> = link.joints.iter().map(|j| j.name.clone()).collect();
+//! let backend = executor::udp::test_robot::TestRobot::new(
+//!     names.clone(), vec![0.0; names.len()], 0.005, 0.02);
+//! let mut options = ServerOptions::new(([0, 0, 0, 0], 4444).into());
+//! options.force_sensor_wire_names = link.force_sensors.clone();
+//! let mut server = RobotServer::bind(backend, options)?;
+//! let stop = AtomicBool::new(false); // set it from the Ctrl-C handler
+//! let stats = server.run(&stop)?;
+//! # let _ = stats;
+//! # Ok(())
+//! # }
+//! ```
 
 mod address;
 mod codec;
