@@ -679,3 +679,46 @@ fn is_transient(error: &io::Error) -> bool {
             | io::ErrorKind::Interrupted
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_name_the_bad_setting() {
+        let problem = |options: UdpRobotOptions| match options.validate() {
+            Err(e) => e.to_string(),
+            Ok(()) => panic!("{options:?} validated"),
+        };
+        UdpRobotOptions::default().validate().expect("defaults");
+        assert_eq!(
+            UdpRobotOptions::default().watchdog_budget(),
+            Duration::from_millis(20),
+            "4 cycles of 5 ms"
+        );
+        assert_eq!(
+            problem(UdpRobotOptions {
+                control_period_s: 0.0,
+                ..Default::default()
+            }),
+            "UDP link option control_period_s: 0 s must be positive"
+        );
+        assert_eq!(
+            problem(UdpRobotOptions {
+                watchdog_cycles: 0,
+                ..Default::default()
+            }),
+            "UDP link option watchdog_cycles: must be at least 1"
+        );
+        assert!(problem(UdpRobotOptions {
+            max_datagram_bytes: 100,
+            ..Default::default()
+        })
+        .contains("below the shortest sensors datagram (296 bytes)"));
+        assert!(problem(UdpRobotOptions {
+            robot_name: String::new(),
+            ..Default::default()
+        })
+        .contains("robot_name"));
+    }
+}
