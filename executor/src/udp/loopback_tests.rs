@@ -750,3 +750,28 @@ fn a_second_answer_to_a_hello_after_the_init_is_not_the_stream() {
         .expect("sent");
     assert_eq!(robot.control().robots[0].message.id, 0);
 }
+
+#[test]
+fn the_default_watchdog_fires_after_four_cycles_of_silence() {
+    let (link, half_sitting) = hrp4_link();
+    let options = UdpRobotOptions::default();
+    let budget = options.watchdog_budget();
+    let (mut robot, mut client) = ManualRobot::connect(&link, options);
+    for id in 0..3 {
+        robot.send(id);
+        client.read_sensors().expect("sensors");
+        client
+            .write_targets(&JointTargets {
+                positions_rad: half_sitting.clone(),
+            })
+            .expect("sent");
+        robot.control();
+    }
+    let last_valid = Instant::now();
+    let error = client.read_sensors().expect_err("silent");
+    let waited = last_valid.elapsed();
+    assert!(matches!(error, BackendError::Timeout(_)), "{error}");
+    assert!(waited >= budget - Duration::from_millis(1), "{waited:?}");
+    assert!(waited < budget + Duration::from_millis(450), "{waited:?}");
+    eprintln!("default watchdog: Timeout {waited:?} after the last sensors (budget {budget:?})");
+}
