@@ -169,6 +169,11 @@ impl ControllerLink {
         &self.sensors
     }
 
+    /// Whether the latest streamed sensors datagram still waits for its answer ([`Self::reply`]).
+    pub fn awaiting_reply(&self) -> bool {
+        self.state == LinkState::Streaming && self.answer_pending
+    }
+
     /// Streamed sensors datagrams that got no answer, since the last hello.
     pub fn missed_replies(&self) -> u64 {
         self.missed_replies

@@ -458,8 +458,16 @@ fn bad_targets_and_misuse_are_errors_not_datagrams() {
             positions_rad: half_sitting.clone(),
         })
         .expect("sent");
-    assert!(error(&mut client, half_sitting).contains("call read_sensors"));
+    let sent = client.last_targets_rad().to_vec();
+    let mut elsewhere = half_sitting.clone();
+    elsewhere[0] += 0.5;
+    assert!(error(&mut client, elsewhere).contains("call read_sensors"));
     assert_eq!(client.stats().controls_sent, 1);
+    assert_eq!(
+        client.last_targets_rad(),
+        sent.as_slice(),
+        "nothing sent, nothing clamped"
+    );
     server.finish();
 }
 

@@ -599,6 +599,11 @@ impl Robot for UdpRobot {
     }
 
     fn write_targets(&mut self, targets: &JointTargets) -> Result<(), BackendError> {
+        if !self.link.awaiting_reply() {
+            return Err(BackendError::InvalidTargets(
+                "no new sensors to answer: call read_sensors before each write_targets".into(),
+            ));
+        }
         let expected = self.joint_names.len();
         if targets.positions_rad.len() != expected {
             return Err(BackendError::InvalidTargets(format!(
@@ -642,15 +647,9 @@ impl Robot for UdpRobot {
             self.stats.clamped_position = counts.position;
             self.stats.clamped_velocity = counts.velocity;
         }
-        match self.link.reply(&mut self.control, &mut self.send_buffer) {
-            Ok(()) => {}
-            Err(LinkError::NothingToAnswer) => {
-                return Err(BackendError::InvalidTargets(
-                    "no new sensors to answer: call read_sensors before each write_targets".into(),
-                ))
-            }
-            Err(e) => return Err(BackendError::Link(e.to_string())),
-        }
+        self.link
+            .reply(&mut self.control, &mut self.send_buffer)
+            .map_err(|e| BackendError::Link(e.to_string()))?;
         // Never a handshake length (see the handshake module): the codec guarantees it, checked here
         // because the robot would take such a datagram for a hello or an init.
         if self.send_buffer.len() == HELLO.len() || self.send_buffer.len() == INIT.len() {
