@@ -783,3 +783,66 @@ fn the_default_watchdog_fires_after_four_cycles_of_silence() {
     assert!(waited < budget + Duration::from_millis(450), "{waited:?}");
     eprintln!("default watchdog: Timeout {waited:?} after the last sensors (budget {budget:?})");
 }
+
+#[test]
+fn the_link_is_transparent_the_same_trajectory_as_in_process() {
+    let (link, half_sitting) = hrp4_link();
+    // From half-sitting, smooth targets around it: at most 0.4 rad/s, inside every position limit
+    // (some joints sit at a bound at half-sitting: the hands).
+    let targets_at = |k: usize| JointTargets {
+        positions_rad: half_sitting
+            .iter()
+            .zip(&link.joints)
+            .enumerate()
+            .map(|(j, (q, limits))| {
+                let q = q + 0.1 * (0.02 * k as f64).sin() * (0.3 * j as f64).cos();
+                q.clamp(limits.lower_rad, limits.upper_rad)
+            })
+            .collect(),
+    };
+    let names: Vec<String> = link.joints.iter().map(|j| j.name.clone()).collect();
+    let at_half_sitting = || TestRobot::new(names.clone(), half_sitting.clone(), 0.005, 0.02);
+    let cycles = 200;
+    let mut in_process = at_half_sitting();
+    let mut expected = Vec::new();
+    for k in 0..cycles {
+        expected.push(in_process.read_sensors().expect("sensors").clone());
+        in_process.write_targets(&targets_at(k)).expect("valid");
+    }
+    let options = ServerOptions {
+        max_cycles: Some(cycles as u64), // no held cycle after the last control
+        ..server_options(&link)
+    };
+    let server = spawn(at_half_sitting(), options);
+    let mut client = UdpRobot::connect(server.address, link.clone(), generous()).expect("connects");
+    for (k, expected) in expected.iter().enumerate() {
+        let sensors = client.read_sensors().expect("sensors");
+        assert_eq!(sensors.cycle, expected.cycle);
+        assert_eq!(
+            sensors.joint_positions_rad, expected.joint_positions_rad,
+            "cycle {k}: joints bit for bit"
+        );
+        assert_eq!(sensors.force_sensors, expected.force_sensors);
+        let angle = sensors
+            .imu
+            .orientation_world_imu
+            .angle_to(&expected.imu.orientation_world_imu);
+        assert!(
+            angle < 1e-12,
+            "cycle {k}: IMU through roll-pitch-yaw: {angle} rad"
+        );
+        client.write_targets(&targets_at(k)).expect("sent");
+    }
+    let stats = client.stats().clone();
+    let (server_stats, robot) = server.finish();
+    assert_eq!(
+        (stats.clamped_position, stats.clamped_velocity),
+        (0, 0),
+        "{stats}"
+    );
+    assert_eq!(
+        server_stats.controls_applied, cycles as u64,
+        "{server_stats:?}"
+    );
+    assert_eq!(robot.positions_rad(), in_process.positions_rad());
+}
