@@ -846,3 +846,30 @@ fn the_link_is_transparent_the_same_trajectory_as_in_process() {
     );
     assert_eq!(robot.positions_rad(), in_process.positions_rad());
 }
+
+#[test]
+fn the_first_control_datagram_of_1024_bytes_or_more_is_dropped_like_the_robot_does() {
+    // 130 joints: control datagrams of 1084 bytes.
+    let names: Vec<String> = (0..130).map(|k| format!("J{k}")).collect();
+    let link = LinkModel {
+        joints: names
+            .iter()
+            .map(|name| LinkJoint {
+                name: name.clone(),
+                lower_rad: -1.0,
+                upper_rad: 1.0,
+                velocity_radps: 10.0,
+            })
+            .collect(),
+        reference_joint_order: names.clone(),
+        half_sitting_rad: Default::default(),
+        force_sensors: Vec::new(),
+    };
+    let robot = TestRobot::new(names.clone(), vec![0.0; 130], 0.005, 0.02);
+    let server = spawn(robot, server_options(&link));
+    let mut client = UdpRobot::connect(server.address, link, generous()).expect("connects");
+    drive(&mut client, 10, &vec![0.01; 130]);
+    let (server_stats, _) = server.finish();
+    assert_eq!(server_stats.controls_dropped_first_large, 1);
+    assert_eq!(server_stats.controls_applied, 9, "{server_stats:?}");
+}

@@ -11,7 +11,8 @@
 //! [`ServerFaults`] injects the faults of a real network for tests: lost sensors or control datagrams,
 //! reordered and repeated ones, garbage, a robot that goes silent.
 //!
-//! Not emulated: the real robot drops a first datagram of 1024 bytes or more (see the handshake module).
+//! Like the real robot, it drops the first control datagram of 1024 bytes or more (see the handshake
+//! module), unless `emulate_first_datagram_limit` is off.
 
 use std::collections::BTreeMap;
 use std::io;
@@ -22,7 +23,7 @@ use std::time::{Duration, Instant};
 use super::address::RobotAddress;
 use super::codec::{decode_control_into, encode_sensors};
 use super::convert::wire_from_sensors;
-use super::handshake::{classify, Incoming};
+use super::handshake::{classify, Incoming, ROBOT_FIRST_DATAGRAM_LIMIT_BYTES};
 use super::link_model::{JointMap, LinkForceSensor, LinkJoint, LinkModel, LinkModelError};
 use super::message::{ControlDatagram, SensorsDatagram, SensorsMessage};
 use crate::backend::{BackendError, JointTargets, Robot};
@@ -85,6 +86,9 @@ pub struct ServerOptions {
     pub control_timeout_cycles: u32,
     /// Stop after this many streamed cycles.
     pub max_cycles: Option<u64>,
+    /// Drop the first control datagram of [`ROBOT_FIRST_DATAGRAM_LIMIT_BYTES`] or more (once: the
+    /// receive buffer grows after it), as the real robot does.
+    pub emulate_first_datagram_limit: bool,
     pub faults: ServerFaults,
 }
 
@@ -101,6 +105,7 @@ impl ServerOptions {
             realtime: true,
             control_timeout_cycles: 1,
             max_cycles: None,
+            emulate_first_datagram_limit: true,
             faults: ServerFaults::default(),
         }
     }
@@ -127,6 +132,8 @@ pub struct ServerStats {
     pub controls_stale: u64,
     /// Control datagrams discarded by [`ServerFaults::drop_controls`].
     pub controls_dropped_by_fault: u64,
+    /// The first control datagram of 1024 bytes or more, dropped like the real robot does (0 or 1).
+    pub controls_dropped_first_large: u64,
     /// Datagrams that are not control messages (or not of our robot's shape).
     pub dropped_malformed: u64,
     /// Datagrams from another host than the controller's, or before any hello.
@@ -177,6 +184,9 @@ pub struct RobotServer<R: Robot> {
     next_id: u64,
     /// An init came while streaming: the ids restart at 0 after this cycle.
     reset_ids: bool,
+    /// The first control datagram of 1024 bytes or more has come (and was dropped): the robot's
+    /// receive buffer has grown since.
+    buffer_grown: bool,
     /// The targets written each cycle (the last applied ones when no control came).
     targets: JointTargets,
     stats: ServerStats,
@@ -246,6 +256,7 @@ impl<R: Robot> RobotServer<R> {
             client: None,
             next_id: 0,
             reset_ids: false,
+            buffer_grown: false,
             targets: JointTargets {
                 positions_rad: start,
             },
@@ -515,6 +526,14 @@ impl<R: Robot> RobotServer<R> {
 
     /// Decodes a control datagram; takes its targets when it answers `id`.
     fn take_control(&mut self, length: usize, id: u64) -> bool {
+        if self.options.emulate_first_datagram_limit
+            && !self.buffer_grown
+            && length >= ROBOT_FIRST_DATAGRAM_LIMIT_BYTES
+        {
+            self.buffer_grown = true;
+            self.stats.controls_dropped_first_large += 1;
+            return false;
+        }
         if let Err(e) = decode_control_into(&self.receive_buffer[..length], &mut self.control) {
             self.drop_datagram(false, format!("control datagram of {length} bytes: {e}"));
             return false;
