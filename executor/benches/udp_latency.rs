@@ -5,8 +5,8 @@
 //! The controller does no control work (it sends the measured encoders back): this is the link's own
 //! latency, two loopback hops plus decode, convert, clamp and encode on the controller.
 //!
-//! `cargo bench -p executor --bench udp_latency`: criterion's estimate (median), then the
-//! percentiles over 10,000 timed round trips, printed.
+//! `cargo bench -p executor --bench udp_latency`: the percentiles and the mean over 100,000 timed
+//! round trips, printed, then criterion's estimate (of the mean time per round trip).
 
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
@@ -18,7 +18,9 @@ use executor::udp::{
     RobotAddress, SensorsDatagram, SensorsMessage, UdpRobot, UdpRobotOptions, HELLO, INIT,
 };
 
-const PERCENTILE_ROUND_TRIPS: usize = 10_000;
+/// Enough to last about a second, so that the percentiles see the machine's scheduling (a burst of
+/// 10,000 round trips fits in a few scheduler slices and looks better than the link is).
+const PERCENTILE_ROUND_TRIPS: usize = 100_000;
 
 /// The robot's side, by hand: one socket, the handshake, then one sensors datagram per round trip.
 struct RobotSide {
@@ -141,10 +143,12 @@ fn udp_latency(c: &mut Criterion) {
         .collect();
     times.sort();
     let micros = |d: Duration| d.as_secs_f64() * 1e6;
+    let mean = times.iter().sum::<Duration>() / times.len() as u32;
     println!(
-        "udp round trip over {} round trips: median {:.1} µs, p90 {:.1} µs, p99 {:.1} µs, \
-         p99.9 {:.1} µs, max {:.1} µs",
+        "udp round trip over {} round trips: mean {:.1} µs, median {:.1} µs, p90 {:.1} µs, \
+         p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs",
         times.len(),
+        micros(mean),
         micros(percentile(&times, 0.5)),
         micros(percentile(&times, 0.9)),
         micros(percentile(&times, 0.99)),
