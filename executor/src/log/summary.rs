@@ -1,0 +1,820 @@
+//! The end-of-run summary, computed from the log records alone (independent of the controller's
+//! internals): per state done/failed and time, normal-force and trajectory RMS errors, friction
+//! estimate error at the end of each slide, the smallest Chebyshev radius, fall or not, cycle
+//! times. Printed as a table ([`Summary`]'s `Display`) or serialised as JSON.
+
+use std::fmt;
+
+use serde::Serialize;
+
+use super::reader::{LogFile, RunLog, Stamped};
+use super::records::{FsmEvent, Motion, StateKind};
+
+/// The base fell when its height drops below this fraction of its first logged height…
+pub const FALL_HEIGHT_FRACTION: f64 = 0.6;
+/// …or its z axis tilts from the vertical by more than this, rad (60°).
+pub const FALL_TILT_RAD: f64 = std::f64::consts::FRAC_PI_3;
+
+/// How the run ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum PlanOutcome {
+    /// Every state of the plan completed, no fall.
+    Completed,
+    /// The robot fell (ground truth).
+    Fell { time_s: f64 },
+    /// The controller's safety stopped the motion.
+    SafetyStop { state: String, reason: String },
+    /// A state failed (e.g. timed out).
+    Failed { state: String, reason: String },
+    /// The log ends before the plan's last state completed.
+    Unfinished {
+        completed_states: usize,
+        plan_states: usize,
+    },
+}
+
+impl PlanOutcome {
+    pub fn is_completed(&self) -> bool {
+        matches!(self, PlanOutcome::Completed)
+    }
+}
+
+/// How a state ended.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StateResult {
+    Done,
+    Failed,
+    SafetyStop,
+    /// Still running when the log ends.
+    Unfinished,
+}
+
+/// One state of the run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StateSummary {
+    pub index: usize,
+    pub name: String,
+    pub kind: StateKind,
+    pub start_s: f64,
+    pub end_s: f64,
+    pub duration_s: f64,
+    pub result: StateResult,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// Tracking of a regulated normal force during one state (only the cycles where it is regulated).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ForceTracking {
+    pub state: String,
+    pub contact: String,
+    /// The target at the state's last regulated cycle, N.
+    pub final_target_n: f64,
+    pub samples: usize,
+    /// RMS of measured − target normal force, N.
+    pub rms_error_n: f64,
+    pub max_abs_error_n: f64,
+}
+
+/// Tracking of a moving contact's patch centre during one state.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TrajectoryTracking {
+    pub state: String,
+    pub contact: String,
+    pub motion: Motion,
+    pub samples: usize,
+    /// RMS of ‖actual − desired‖ (world, 3D), m.
+    pub rms_error_m: f64,
+    pub max_error_m: f64,
+}
+
+/// The friction estimate at the end of one slide (a run of updating estimator cycles).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FrictionAtSlideEnd {
+    pub contact: String,
+    /// The state in which the slide ended.
+    pub state: String,
+    pub start_s: f64,
+    pub end_s: f64,
+    pub estimate: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth: Option<f64>,
+    /// |estimate − truth| / truth, when the truth is known.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relative_error: Option<f64>,
+}
+
+/// The smallest Chebyshev radius of the run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RadiusSummary {
+    /// Fraction of the robot's weight.
+    pub min_radius: f64,
+    pub time_s: f64,
+    pub state: String,
+    /// Cycles whose QP was not `feasible`.
+    pub not_feasible_cycles: usize,
+}
+
+/// Durations of one part of the controller cycle.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DurationStats {
+    pub median_s: f64,
+    pub max_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TimingSummary {
+    pub cycles: usize,
+    pub cycle: DurationStats,
+    pub chebyshev: DurationStats,
+    pub wbc: DurationStats,
+}
+
+/// Fall detection from the ground-truth base pose.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FallSummary {
+    /// `None` when the log has no ground truth (a real robot).
+    pub fell: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_s: Option<f64>,
+    /// Lowest base height over the first one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_height_fraction: Option<f64>,
+    /// Largest tilt of the base's z axis from the vertical, rad.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_tilt_rad: Option<f64>,
+}
+
+/// The end-of-run summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub plan: String,
+    pub outcome: PlanOutcome,
+    pub duration_s: f64,
+    pub states: Vec<StateSummary>,
+    pub normal_force: Vec<ForceTracking>,
+    pub trajectory: Vec<TrajectoryTracking>,
+    pub friction: Vec<FrictionAtSlideEnd>,
+    pub chebyshev: Option<RadiusSummary>,
+    pub fall: FallSummary,
+    pub timing: Option<TimingSummary>,
+}
+
+/// Computes the summary of a run log read by [`super::read_log`].
+pub fn summarize(file: &LogFile) -> Summary {
+    let log = &file.log;
+    let end_of_log = last_time(log);
+    let states = states(log, end_of_log);
+    let state_at = |t: f64| state_at(&states, t);
+
+    let mut normal_force = Vec::new();
+    for (contact, series) in &log.contacts {
+        for (state, samples) in
+            group_by_state(&states, series, |r| r.normal_force_target_n.is_some())
+        {
+            let errors: Vec<f64> = samples
+                .iter()
+                .filter_map(|s| {
+                    s.record
+                        .normal_force_target_n
+                        .map(|t| s.record.force_measured_local_n[2] - t)
+                })
+                .collect();
+            let final_target_n = samples
+                .last()
+                .and_then(|s| s.record.normal_force_target_n)
+                .unwrap_or(f64::NAN);
+            normal_force.push(ForceTracking {
+                state: state.name.clone(),
+                contact: contact.clone(),
+                final_target_n,
+                samples: errors.len(),
+                rms_error_n: rms(&errors),
+                max_abs_error_n: max_abs(&errors),
+            });
+        }
+    }
+
+    let mut trajectory = Vec::new();
+    for (contact, series) in &log.trajectories {
+        for motion in [Motion::Swing, Motion::Slide] {
+            for (state, samples) in group_by_state(&states, series, |r| r.motion == motion) {
+                let errors: Vec<f64> = samples
+                    .iter()
+                    .map(|s| {
+                        distance(
+                            &s.record.position_actual_world_m,
+                            &s.record.position_desired_world_m,
+                        )
+                    })
+                    .collect();
+                trajectory.push(TrajectoryTracking {
+                    state: state.name.clone(),
+                    contact: contact.clone(),
+                    motion,
+                    samples: errors.len(),
+                    rms_error_m: rms(&errors),
+                    max_error_m: max_abs(&errors),
+                });
+            }
+        }
+    }
+
+    let mut friction = Vec::new();
+    for (contact, series) in &log.friction {
+        let mut start: Option<f64> = None;
+        for (i, s) in series.iter().enumerate() {
+            if !s.record.updating {
+                continue;
+            }
+            let start_s = *start.get_or_insert(s.time_s);
+            let ends = series.get(i + 1).is_none_or(|next| !next.record.updating);
+            if ends {
+                let truth = s.record.truth;
+                friction.push(FrictionAtSlideEnd {
+                    contact: contact.clone(),
+                    state: state_at(s.time_s).map_or_else(String::new, |st| st.name.clone()),
+                    start_s,
+                    end_s: s.time_s,
+                    estimate: s.record.estimate,
+                    truth,
+                    relative_error: truth.map(|t| (s.record.estimate - t).abs() / t.abs()),
+                });
+                start = None;
+            }
+        }
+    }
+
+    let chebyshev = log
+        .balance
+        .iter()
+        .min_by(|a, b| {
+            a.record
+                .chebyshev_radius
+                .total_cmp(&b.record.chebyshev_radius)
+        })
+        .map(|m| RadiusSummary {
+            min_radius: m.record.chebyshev_radius,
+            time_s: m.time_s,
+            state: state_at(m.time_s).map_or_else(String::new, |st| st.name.clone()),
+            not_feasible_cycles: log
+                .balance
+                .iter()
+                .filter(|b| b.record.status != super::records::BalanceVerdict::Feasible)
+                .count(),
+        });
+
+    let fall = fall(log);
+    let timing = timing(log);
+    let outcome = outcome(&states, &fall, file.run.plan_state_count);
+    Summary {
+        plan: file.run.plan_name.clone(),
+        outcome,
+        duration_s: end_of_log,
+        states,
+        normal_force,
+        trajectory,
+        friction,
+        chebyshev,
+        fall,
+        timing,
+    }
+}
+
+fn last_time(log: &RunLog) -> f64 {
+    fn last<T>(v: &[Stamped<T>]) -> f64 {
+        v.last().map_or(0.0, |s| s.time_s)
+    }
+    fn last_of<T>(m: &std::collections::BTreeMap<String, Vec<Stamped<T>>>) -> f64 {
+        m.values().map(|v| last(v)).fold(0.0, f64::max)
+    }
+    [
+        last(&log.joints),
+        last_of(&log.contacts),
+        last(&log.com),
+        last(&log.balance),
+        last_of(&log.friction),
+        last_of(&log.trajectories),
+        last(&log.fsm),
+        last(&log.timing),
+        last(&log.ground_truth_base),
+        last_of(&log.ground_truth_contacts),
+    ]
+    .into_iter()
+    .fold(0.0, f64::max)
+}
+
+/// The states in the order they started, with their end (the next event of the same state, or
+/// the end of the log).
+fn states(log: &RunLog, end_of_log: f64) -> Vec<StateSummary> {
+    let mut states: Vec<StateSummary> = Vec::new();
+    for e in &log.fsm {
+        let r = &e.record;
+        match &r.event {
+            FsmEvent::Started => states.push(StateSummary {
+                index: r.state_index,
+                name: r.state_name.clone(),
+                kind: r.kind,
+                start_s: e.time_s,
+                end_s: end_of_log,
+                duration_s: end_of_log - e.time_s,
+                result: StateResult::Unfinished,
+                reason: None,
+            }),
+            end => {
+                let Some(s) = states
+                    .iter_mut()
+                    .rev()
+                    .find(|s| s.index == r.state_index && s.result == StateResult::Unfinished)
+                else {
+                    continue;
+                };
+                s.end_s = e.time_s;
+                s.duration_s = e.time_s - s.start_s;
+                (s.result, s.reason) = match end {
+                    FsmEvent::Completed => (StateResult::Done, None),
+                    FsmEvent::Failed { reason } => (StateResult::Failed, Some(reason.clone())),
+                    FsmEvent::SafetyStop { reason } => {
+                        (StateResult::SafetyStop, Some(reason.clone()))
+                    }
+                    FsmEvent::Started => unreachable!("matched above"),
+                };
+            }
+        }
+    }
+    states
+}
+
+/// The state running at `t`: started at or before `t`, ended after it (the last state also
+/// owns its end instant).
+fn state_at(states: &[StateSummary], t: f64) -> Option<&StateSummary> {
+    let n = states.len();
+    states
+        .iter()
+        .enumerate()
+        .rev()
+        .find(|(i, s)| s.start_s <= t && (t < s.end_s || (*i + 1 == n && t <= s.end_s)))
+        .map(|(_, s)| s)
+}
+
+/// The samples of `series` that pass `keep`, grouped by the state running at their time, in
+/// the order of the states.
+fn group_by_state<'a, T>(
+    states: &'a [StateSummary],
+    series: &'a [Stamped<T>],
+    keep: impl Fn(&T) -> bool,
+) -> Vec<(&'a StateSummary, Vec<&'a Stamped<T>>)> {
+    let mut groups: Vec<(&StateSummary, Vec<&Stamped<T>>)> = Vec::new();
+    for s in series.iter().filter(|s| keep(&s.record)) {
+        let Some(state) = state_at(states, s.time_s) else {
+            continue;
+        };
+        match groups.iter_mut().find(|(st, _)| std::ptr::eq(*st, state)) {
+            Some((_, v)) => v.push(s),
+            None => groups.push((state, vec![s])),
+        }
+    }
+    groups.sort_by(|a, b| a.0.start_s.total_cmp(&b.0.start_s));
+    groups
+}
+
+fn fall(log: &RunLog) -> FallSummary {
+    let Some(first) = log.ground_truth_base.first() else {
+        return FallSummary {
+            fell: None,
+            time_s: None,
+            min_height_fraction: None,
+            max_tilt_rad: None,
+        };
+    };
+    let z0 = first.record.position_world_m[2];
+    let mut min_fraction = f64::INFINITY;
+    let mut max_tilt = 0.0_f64;
+    let mut time_s = None;
+    for s in &log.ground_truth_base {
+        let [x, y, z, w] = s.record.orientation_world_xyzw;
+        let norm2 = x * x + y * y + z * z + w * w;
+        // World z component of the base's z axis: R[2][2] = 1 − 2(x² + y²) for a unit quaternion.
+        let cos_tilt = (1.0 - 2.0 * (x * x + y * y) / norm2).clamp(-1.0, 1.0);
+        let tilt = cos_tilt.acos();
+        let fraction = s.record.position_world_m[2] / z0;
+        min_fraction = min_fraction.min(fraction);
+        max_tilt = max_tilt.max(tilt);
+        if time_s.is_none() && (fraction < FALL_HEIGHT_FRACTION || tilt > FALL_TILT_RAD) {
+            time_s = Some(s.time_s);
+        }
+    }
+    FallSummary {
+        fell: Some(time_s.is_some()),
+        time_s,
+        min_height_fraction: Some(min_fraction),
+        max_tilt_rad: Some(max_tilt),
+    }
+}
+
+fn timing(log: &RunLog) -> Option<TimingSummary> {
+    if log.timing.is_empty() {
+        return None;
+    }
+    let stats = |f: fn(&super::records::TimingRecord) -> f64| {
+        let mut v: Vec<f64> = log.timing.iter().map(|s| f(&s.record)).collect();
+        DurationStats {
+            median_s: median(&mut v),
+            max_s: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        }
+    };
+    Some(TimingSummary {
+        cycles: log.timing.len(),
+        cycle: stats(|r| r.cycle_duration_s),
+        chebyshev: stats(|r| r.chebyshev_duration_s),
+        wbc: stats(|r| r.wbc_duration_s),
+    })
+}
+
+fn outcome(states: &[StateSummary], fall: &FallSummary, plan_states: usize) -> PlanOutcome {
+    if let (Some(true), Some(t)) = (fall.fell, fall.time_s) {
+        return PlanOutcome::Fell { time_s: t };
+    }
+    for s in states {
+        let reason = || s.reason.clone().unwrap_or_default();
+        match s.result {
+            StateResult::SafetyStop => {
+                return PlanOutcome::SafetyStop {
+                    state: s.name.clone(),
+                    reason: reason(),
+                }
+            }
+            StateResult::Failed => {
+                return PlanOutcome::Failed {
+                    state: s.name.clone(),
+                    reason: reason(),
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut done: Vec<usize> = states
+        .iter()
+        .filter(|s| s.result == StateResult::Done)
+        .map(|s| s.index)
+        .collect();
+    done.sort_unstable();
+    done.dedup();
+    if plan_states > 0 && done.len() == plan_states && done.iter().enumerate().all(|(i, &d)| i == d)
+    {
+        PlanOutcome::Completed
+    } else {
+        PlanOutcome::Unfinished {
+            completed_states: done.len(),
+            plan_states,
+        }
+    }
+}
+
+fn rms(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt()
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().map(|e| e.abs()).fold(f64::NAN, f64::max)
+}
+
+fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Median of `v` (sorted in place); the mean of the two middle values for an even count.
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let outcome = match &self.outcome {
+            PlanOutcome::Completed => "COMPLETED".to_owned(),
+            PlanOutcome::Fell { time_s } => format!("FELL at {time_s:.3} s"),
+            PlanOutcome::SafetyStop { state, reason } => {
+                format!("SAFETY STOP in {state}: {reason}")
+            }
+            PlanOutcome::Failed { state, reason } => format!("FAILED in {state}: {reason}"),
+            PlanOutcome::Unfinished {
+                completed_states,
+                plan_states,
+            } => format!("UNFINISHED: {completed_states} of {plan_states} states completed"),
+        };
+        writeln!(
+            f,
+            "plan {}: {outcome} ({:.3} s logged)",
+            self.plan, self.duration_s
+        )?;
+        writeln!(f)?;
+        writeln!(
+            f,
+            "{:>3}  {:<24} {:<16} {:>9} {:>9} {:>9}  result",
+            "#", "state", "kind", "start s", "end s", "time s"
+        )?;
+        for s in &self.states {
+            let kind = serde_json::to_value(s.kind)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_owned))
+                .unwrap_or_default();
+            let result = match (&s.result, &s.reason) {
+                (StateResult::Done, _) => "done".to_owned(),
+                (StateResult::Unfinished, _) => "unfinished".to_owned(),
+                (StateResult::Failed, r) => format!("FAILED: {}", r.as_deref().unwrap_or("")),
+                (StateResult::SafetyStop, r) => {
+                    format!("SAFETY STOP: {}", r.as_deref().unwrap_or(""))
+                }
+            };
+            writeln!(
+                f,
+                "{:>3}  {:<24} {:<16} {:>9.3} {:>9.3} {:>9.3}  {result}",
+                s.index, s.name, kind, s.start_s, s.end_s, s.duration_s
+            )?;
+        }
+        if !self.normal_force.is_empty() {
+            writeln!(f)?;
+            writeln!(f, "normal force, while regulated (measured − target)")?;
+            writeln!(
+                f,
+                "  {:<24} {:<16} {:>9} {:>9} {:>9} {:>8}",
+                "state", "contact", "target N", "RMS N", "max N", "cycles"
+            )?;
+            for t in &self.normal_force {
+                writeln!(
+                    f,
+                    "  {:<24} {:<16} {:>9.2} {:>9.3} {:>9.3} {:>8}",
+                    t.state,
+                    t.contact,
+                    t.final_target_n,
+                    t.rms_error_n,
+                    t.max_abs_error_n,
+                    t.samples
+                )?;
+            }
+        }
+        if !self.trajectory.is_empty() {
+            writeln!(f)?;
+            writeln!(f, "trajectory (‖actual − desired‖ of the patch centre)")?;
+            writeln!(
+                f,
+                "  {:<24} {:<16} {:<6} {:>9} {:>9} {:>8}",
+                "state", "contact", "motion", "RMS mm", "max mm", "cycles"
+            )?;
+            for t in &self.trajectory {
+                let motion = match t.motion {
+                    Motion::Swing => "swing",
+                    Motion::Slide => "slide",
+                };
+                writeln!(
+                    f,
+                    "  {:<24} {:<16} {:<6} {:>9.2} {:>9.2} {:>8}",
+                    t.state,
+                    t.contact,
+                    motion,
+                    t.rms_error_m * 1e3,
+                    t.max_error_m * 1e3,
+                    t.samples
+                )?;
+            }
+        }
+        if !self.friction.is_empty() {
+            writeln!(f)?;
+            writeln!(f, "friction estimate at the end of each slide")?;
+            writeln!(
+                f,
+                "  {:<16} {:<24} {:>9} {:>9} {:>9} {:>9}",
+                "contact", "ended in state", "slide s", "estimate", "truth", "error %"
+            )?;
+            for e in &self.friction {
+                let truth = e
+                    .truth
+                    .map_or_else(|| "-".to_owned(), |t| format!("{t:.4}"));
+                let err = e
+                    .relative_error
+                    .map_or_else(|| "-".to_owned(), |r| format!("{:.2}", 100.0 * r));
+                writeln!(
+                    f,
+                    "  {:<16} {:<24} {:>9.3} {:>9.4} {:>9} {:>9}",
+                    e.contact,
+                    e.state,
+                    e.end_s - e.start_s,
+                    e.estimate,
+                    truth,
+                    err
+                )?;
+            }
+        }
+        writeln!(f)?;
+        match &self.chebyshev {
+            Some(c) => writeln!(
+                f,
+                "minimum Chebyshev radius: {:.5} (fraction of the weight) at {:.3} s in {}; {} cycles not feasible",
+                c.min_radius, c.time_s, c.state, c.not_feasible_cycles
+            )?,
+            None => writeln!(f, "minimum Chebyshev radius: no /balance records")?,
+        }
+        match (self.fall.fell, self.fall.time_s) {
+            (None, _) => writeln!(f, "fall: unknown (no ground truth in the log)")?,
+            (Some(true), Some(t)) => writeln!(f, "fall: YES at {t:.3} s")?,
+            _ => writeln!(
+                f,
+                "fall: no (lowest base height {:.1} % of the first, largest tilt {:.1}°)",
+                100.0 * self.fall.min_height_fraction.unwrap_or(f64::NAN),
+                self.fall.max_tilt_rad.unwrap_or(f64::NAN).to_degrees()
+            )?,
+        }
+        match &self.timing {
+            Some(t) => writeln!(
+                f,
+                "controller cycle over {} cycles: median {:.3} ms, max {:.3} ms (Chebyshev QP median {:.3} ms, whole-body QP median {:.3} ms)",
+                t.cycles,
+                t.cycle.median_s * 1e3,
+                t.cycle.max_s * 1e3,
+                t.chebyshev.median_s * 1e3,
+                t.wbc.median_s * 1e3
+            )?,
+            None => writeln!(f, "controller cycle: no /timing records")?,
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::log::read_log;
+    use crate::log::synthetic::*;
+
+    fn synthetic_summary(name: &str, ending: SyntheticEnding) -> Summary {
+        let path = std::env::temp_dir().join(format!(
+            "executor-summary-{name}-{}.mcap",
+            std::process::id()
+        ));
+        write_synthetic_log(&path, ending).unwrap();
+        let s = summarize(&read_log(&path).unwrap());
+        std::fs::remove_file(&path).ok();
+        s
+    }
+
+    fn force<'a>(s: &'a Summary, state: &str, contact: &str) -> &'a ForceTracking {
+        s.normal_force
+            .iter()
+            .find(|f| f.state == state && f.contact == contact)
+            .unwrap_or_else(|| {
+                panic!(
+                    "no force tracking for {state}/{contact}: {:?}",
+                    s.normal_force
+                )
+            })
+    }
+
+    /// The synthetic wipe's normal forces are `10 + A sin ωτ` and `15 + A cos ωτ` over two whole
+    /// periods, sampled uniformly: the RMS error is A/√2 exactly (the discrete mean of sin² over
+    /// whole periods is ½, as the integral's).
+    #[test]
+    fn normal_force_rms_matches_the_closed_form() {
+        let s = synthetic_summary("rms", SyntheticEnding::Completed);
+        let right = force(&s, "wipe", "RightHandPad");
+        assert_eq!(right.samples, (2.0 * WIPE_PERIOD_S / DT_S).round() as usize);
+        assert!(
+            (right.rms_error_n - RIGHT_FORCE_AMPLITUDE_N / 2f64.sqrt()).abs() < 1e-9,
+            "{right:?}"
+        );
+        assert!(
+            (right.max_abs_error_n - RIGHT_FORCE_AMPLITUDE_N).abs() < 1e-9,
+            "{right:?}"
+        );
+        assert_eq!(right.final_target_n, RIGHT_TARGET_N);
+        let left = force(&s, "wipe", "LeftHandBlock");
+        assert!(
+            (left.rms_error_n - LEFT_FORCE_AMPLITUDE_N / 2f64.sqrt()).abs() < 1e-9,
+            "{left:?}"
+        );
+        // Measured = target during the ramp: no error; the feet are never regulated.
+        assert!(force(&s, "prepare", "RightHandPad").rms_error_n < 1e-12);
+        assert!(s.normal_force.iter().all(|f| !f.contact.contains("Foot")));
+    }
+
+    #[test]
+    fn trajectory_friction_radius_timing_and_states_match_the_signals() {
+        let s = synthetic_summary("all", SyntheticEnding::Completed);
+        assert_eq!(s.outcome, PlanOutcome::Completed);
+        let names: Vec<&str> = s.states.iter().map(|x| x.name.as_str()).collect();
+        assert_eq!(names, ["hold", "prepare", "wipe", "release"]);
+        assert!(s.states.iter().all(|x| x.result == StateResult::Done));
+        assert!((s.states[2].duration_s - 2.0 * WIPE_PERIOD_S).abs() < 1e-9);
+
+        // Concentric circles at the same phase: the error is the radial offset at every sample.
+        assert_eq!(s.trajectory.len(), 1);
+        let tr = &s.trajectory[0];
+        assert_eq!(
+            (tr.state.as_str(), tr.contact.as_str(), tr.motion),
+            ("wipe", "RightHandPad", Motion::Slide)
+        );
+        assert!(
+            (tr.rms_error_m - CIRCLE_RADIAL_ERROR_M).abs() < 1e-12,
+            "{tr:?}"
+        );
+
+        // One slide per hand, ending at the last wiping cycle.
+        assert_eq!(s.friction.len(), 2);
+        let tau_end = WIPE_END_S - DT_S - WIPE_START_S;
+        let expected_error = (FRICTION_START - FRICTION_TRUTH).abs()
+            * (-tau_end / FRICTION_TIME_CONSTANT_S).exp()
+            / FRICTION_TRUTH;
+        for f in &s.friction {
+            assert_eq!(f.state, "wipe");
+            assert!((f.end_s - f.start_s - tau_end).abs() < 1e-9, "{f:?}");
+            assert!(
+                (f.relative_error.unwrap() - expected_error).abs() < 1e-12,
+                "{f:?}"
+            );
+        }
+
+        // r0 + a cos ωt reaches r0 − a at t = 3 s (+ k·6 s), sampled exactly.
+        let r = s.chebyshev.as_ref().unwrap();
+        assert!(
+            (r.min_radius - (RADIUS_MEAN - RADIUS_AMPLITUDE)).abs() < 1e-12,
+            "{r:?}"
+        );
+        assert!(
+            ((r.time_s - 3.0) / WIPE_PERIOD_S).fract().abs() < 1e-9,
+            "{r:?}"
+        );
+        assert_eq!(r.not_feasible_cycles, 0);
+
+        // Cycle times 100…190 µs, equally often: the median is 145 µs or one of its neighbours'
+        // midpoints, the max 190 µs.
+        let t = s.timing.as_ref().unwrap();
+        assert_eq!(t.cycles, (END_S / DT_S).round() as usize + 1);
+        assert!((t.cycle.max_s - 190e-6).abs() < 1e-12);
+        assert!((140e-6..=150e-6).contains(&t.cycle.median_s), "{t:?}");
+        assert_eq!(s.fall.fell, Some(false));
+        let table = s.to_string();
+        assert!(table.contains("plan synthetic: COMPLETED"), "{table}");
+        assert!(table.contains("RightHandPad"), "{table}");
+    }
+
+    #[test]
+    fn a_safety_stop_and_a_fall_are_failures() {
+        let stop = synthetic_summary("stop", SyntheticEnding::SafetyStop);
+        assert_eq!(
+            stop.outcome,
+            PlanOutcome::SafetyStop {
+                state: "wipe".into(),
+                reason: "measured normal force left its bounds".into()
+            }
+        );
+        assert_eq!(stop.states.len(), 3);
+        assert_eq!(stop.states[2].result, StateResult::SafetyStop);
+        assert!((stop.states[2].end_s - 8.0).abs() < 1e-9);
+        let fall = synthetic_summary("fall", SyntheticEnding::Fall);
+        assert!(
+            matches!(fall.outcome, PlanOutcome::Fell { time_s } if (time_s - 8.0).abs() < 1e-9),
+            "{:?}",
+            fall.outcome
+        );
+        assert!(fall.to_string().contains("fall: YES at 8.000 s"));
+    }
+
+    #[test]
+    fn median_and_rms_of_small_series() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert!(median(&mut []).is_nan());
+        assert!((rms(&[3.0, -4.0]) - (12.5f64).sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn tilt_beyond_sixty_degrees_is_a_fall() {
+        let mut log = RunLog::default();
+        for (t, angle) in [(0.0, 0.0), (1.0, 0.5), (2.0, 1.2)] {
+            let half: f64 = 0.5 * angle;
+            log.ground_truth_base.push(Stamped {
+                time_s: t,
+                record: crate::log::records::GroundTruthBaseRecord {
+                    position_world_m: [0.0, 0.0, 0.75],
+                    orientation_world_xyzw: [half.sin(), 0.0, 0.0, half.cos()],
+                },
+            });
+        }
+        let f = fall(&log);
+        assert_eq!((f.fell, f.time_s), (Some(true), Some(2.0)));
+        assert!((f.max_tilt_rad.unwrap() - 1.2).abs() < 1e-12);
+    }
+}
