@@ -48,6 +48,13 @@ pub enum LogError {
         "contact name {name:?} cannot be a topic segment (empty, or contains '/' or whitespace)"
     )]
     BadContactName { name: String },
+    #[error("{path}: cannot create the plot directory: {source}")]
+    PlotDir {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: drawing the plot failed: {problem}")]
+    Plot { path: PathBuf, problem: String },
     #[error("{path}: not an MCAP file (it does not start with the MCAP magic bytes)")]
     NotMcap { path: PathBuf },
     #[error("{path}: truncated or corrupt MCAP file: {source}")]
