@@ -68,6 +68,7 @@ pub struct StateSummary {
 /// Tracking of a regulated normal force during one state (only the cycles where it is regulated).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ForceTracking {
+    pub state_index: usize,
     pub state: String,
     pub contact: String,
     /// The target at the state's last regulated cycle, N.
@@ -81,6 +82,7 @@ pub struct ForceTracking {
 /// Tracking of a moving contact's patch centre during one state.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TrajectoryTracking {
+    pub state_index: usize,
     pub state: String,
     pub contact: String,
     pub motion: Motion,
@@ -187,6 +189,7 @@ pub fn summarize(file: &LogFile) -> Summary {
                 .and_then(|s| s.record.normal_force_target_n)
                 .unwrap_or(f64::NAN);
             normal_force.push(ForceTracking {
+                state_index: state.index,
                 state: state.name.clone(),
                 contact: contact.clone(),
                 final_target_n,
@@ -211,6 +214,7 @@ pub fn summarize(file: &LogFile) -> Summary {
                     })
                     .collect();
                 trajectory.push(TrajectoryTracking {
+                    state_index: state.index,
                     state: state.name.clone(),
                     contact: contact.clone(),
                     motion,
@@ -221,6 +225,10 @@ pub fn summarize(file: &LogFile) -> Summary {
             }
         }
     }
+
+    // Stable sorts: by state, then (already) by contact name.
+    normal_force.sort_by_key(|f| f.state_index);
+    trajectory.sort_by_key(|t| t.state_index);
 
     let mut friction = Vec::new();
     for (contact, series) in &log.friction {

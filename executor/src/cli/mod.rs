@@ -1,0 +1,95 @@
+//! Command line of the executor: argument parsing and one module per command.
+
+mod output;
+mod plot;
+mod run;
+mod summary;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+pub use run::{run_command, RunArgs};
+
+/// Executes multi-contact plans with a whole-body admittance controller, and reads its logs.
+#[derive(Debug, Parser)]
+#[command(name = "executor", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Execute a plan on the simulator: log, plots and end-of-run summary.
+    ///
+    /// Exit 0: plan completed; 1: plan failed (fell, state failed or timed out, safety stop);
+    /// 2: bad input.
+    Run(RunArgs),
+    /// Print the end-of-run summary of a run log, computed from its records.
+    ///
+    /// Exit 0: the logged plan completed; 1: it failed or is unfinished; 2: bad input.
+    Summary(SummaryArgs),
+    /// Draw a run log's PNG plots (normal forces, sliding trajectories, friction, CoM,
+    /// Chebyshev radius) into a directory.
+    ///
+    /// Exit 0: plots written; 2: bad input (unreadable log, directory not writable).
+    Plot(PlotArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SummaryArgs {
+    /// The run log (MCAP, written by `executor run`).
+    #[arg(value_name = "LOG.mcap")]
+    pub log: PathBuf,
+    /// Print the summary as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// The run log (MCAP, written by `executor run`).
+    #[arg(value_name = "LOG.mcap")]
+    pub log: PathBuf,
+    /// Directory for the PNG files (created if missing).
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub output: PathBuf,
+}
+
+/// How a command ended, mapped to the process exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// The command succeeded; for `run` and `summary`, the plan completed.
+    Ok = 0,
+    /// The plan failed: fell, a state failed or timed out, a safety stop, or unfinished.
+    PlanFailed = 1,
+    /// Bad input: the message names the file and the problem.
+    BadInput = 2,
+}
+
+impl From<Outcome> for ExitCode {
+    fn from(o: Outcome) -> Self {
+        ExitCode::from(o as u8)
+    }
+}
+
+/// A command's error: always bad input or I/O (exit code 2), naming the file and the problem.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error(transparent)]
+    Log(#[from] executor::log::LogError),
+    #[error(transparent)]
+    Plan(#[from] planner::Error),
+    #[error("{0}")]
+    Other(String),
+}
+
+pub fn run(cli: Cli) -> Result<Outcome, CliError> {
+    match cli.command {
+        Command::Run(args) => run_command(&args),
+        Command::Summary(args) => summary::run(&args),
+        Command::Plot(args) => plot::run(&args),
+    }
+}

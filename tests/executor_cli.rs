@@ -1,0 +1,210 @@
+//! End-to-end tests of `executor summary`, `executor plot` and the `executor run` placeholder,
+//! on the synthetic run log of `executor::log::synthetic` (closed-form signals).
+
+use std::f64::consts::SQRT_2;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use executor::log::synthetic::{self, write_synthetic_log, SyntheticEnding};
+use scenario_tests::{binary, scratch_dir, stderr, stdout, workspace_root};
+
+fn executor(args: &[&str]) -> Output {
+    Command::new(binary("executor"))
+        .current_dir(workspace_root())
+        .args(args)
+        .output()
+        .expect("run executor")
+}
+
+fn synthetic_log(name: &str, ending: SyntheticEnding) -> (PathBuf, String) {
+    let dir = scratch_dir("executor_cli", name);
+    let path = dir.join("run.mcap");
+    write_synthetic_log(&path, ending).expect("write the synthetic log");
+    let s = path.to_str().expect("UTF-8 path").to_owned();
+    (path, s)
+}
+
+#[test]
+fn summary_table_of_a_completed_run() {
+    let (_, log) = synthetic_log("summary-table", SyntheticEnding::Completed);
+    let o = executor(&["summary", &log]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
+    assert!(out.starts_with("plan synthetic: COMPLETED"), "{out}");
+    // 10 + sin against 10 N over whole periods: RMS 1/√2 = 0.707 N; 15 + 0.5 cos: 0.354 N.
+    let row = |state: &str, contact: &str| {
+        out.lines()
+            .find(|l| l.split_whitespace().take(2).eq([state, contact]))
+            .unwrap_or_else(|| panic!("no {state} {contact} row in\n{out}"))
+            .to_owned()
+    };
+    assert!(row("wipe", "RightHandPad").contains(" 0.707 "), "{out}");
+    assert!(row("wipe", "LeftHandBlock").contains(" 0.354 "), "{out}");
+    assert!(out.contains("minimum Chebyshev radius: 0.03000"), "{out}");
+    assert!(out.contains("median 0.140 ms, max 0.190 ms"), "{out}");
+}
+
+#[test]
+fn summary_json_matches_the_closed_forms() {
+    let (_, log) = synthetic_log("summary-json", SyntheticEnding::Completed);
+    let o = executor(&["summary", &log, "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON summary");
+    assert_eq!(v["outcome"]["outcome"], "completed");
+    let force = v["normal_force"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["state"] == "wipe" && f["contact"] == "RightHandPad")
+        .expect("wipe / RightHandPad");
+    let rms = force["rms_error_n"].as_f64().unwrap();
+    assert!(
+        (rms - synthetic::RIGHT_FORCE_AMPLITUDE_N / SQRT_2).abs() < 1e-9,
+        "{rms}"
+    );
+    let traj = &v["trajectory"][0];
+    assert!(
+        (traj["rms_error_m"].as_f64().unwrap() - synthetic::CIRCLE_RADIAL_ERROR_M).abs() < 1e-12
+    );
+    assert_eq!(v["fall"]["fell"], false);
+    assert_eq!(v["states"].as_array().unwrap().len(), 4);
+}
+
+#[test]
+fn a_safety_stop_or_a_fall_exits_1() {
+    let (_, log) = synthetic_log("summary-stop", SyntheticEnding::SafetyStop);
+    let o = executor(&["summary", &log]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stdout(&o)
+        .starts_with("plan synthetic: SAFETY STOP in wipe: measured normal force left its bounds"));
+    let (_, log) = synthetic_log("summary-fall", SyntheticEnding::Fall);
+    let o = executor(&["summary", &log]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stdout(&o).starts_with("plan synthetic: FELL at 8.000 s"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+fn png_size(path: &Path) -> (u32, u32, usize) {
+    let bytes = std::fs::read(path).expect("read PNG");
+    assert!(
+        bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+        "{} is not a PNG",
+        path.display()
+    );
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let be = |i: usize| u32::from_be_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    (be(16), be(20), bytes.len())
+}
+
+#[test]
+fn plot_writes_every_figure_as_a_png() {
+    let (path, log) = synthetic_log("plot", SyntheticEnding::Completed);
+    let dir = path.parent().unwrap().join("plots");
+    let o = executor(&["plot", &log, "-o", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let listed: Vec<PathBuf> = stdout(&o).lines().map(PathBuf::from).collect();
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), listed.len());
+    for expected in [
+        "chebyshev_radius.png",
+        "com.png",
+        "friction_RightHandPad.png",
+        "normal_force_RightHandPad.png",
+        "normal_force_LeftFoot.png",
+        "trajectory_RightHandPad.png",
+    ] {
+        assert!(
+            names.iter().any(|n| n == expected),
+            "{expected} missing from {names:?}"
+        );
+    }
+    for p in &listed {
+        let (w, h, bytes) = png_size(p);
+        assert_eq!(w, 1400, "{}", p.display());
+        assert!((400..=1300).contains(&h), "{}: height {h}", p.display());
+        assert!(
+            (10_000..5_000_000).contains(&bytes),
+            "{}: {bytes} bytes",
+            p.display()
+        );
+    }
+}
+
+#[test]
+fn bad_logs_exit_2_naming_the_file_and_the_problem() {
+    let (path, log) = synthetic_log("bad", SyntheticEnding::Completed);
+    let o = executor(&["summary", "Cargo.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("Cargo.toml: not an MCAP file"),
+        "{}",
+        stderr(&o)
+    );
+
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = path.with_file_name("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let o = executor(&[
+        "plot",
+        cut.to_str().unwrap(),
+        "-o",
+        "target/executor_cli/never",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("cut.mcap: truncated or corrupt MCAP file"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = executor(&["summary", "no/such/run.mcap"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("no/such/run.mcap: cannot read"),
+        "{}",
+        stderr(&o)
+    );
+
+    // The output directory is a file.
+    let o = executor(&["plot", &log, "-o", &log]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("cannot create the plot directory"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn run_checks_the_plan_then_says_it_is_not_wired_yet() {
+    let o = executor(&[
+        "run",
+        "planner/src/plan/testdata/example.plan.json",
+        "--log",
+        "target/x.mcap",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("executor run is not wired yet"),
+        "{}",
+        stderr(&o)
+    );
+
+    let dir = scratch_dir("executor_cli", "run-bad-plan");
+    let plan = dir.join("bad.plan.json");
+    std::fs::write(&plan, "{\"format\": 3}").unwrap();
+    let o = executor(&["run", plan.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("bad.plan.json:1:12: format"),
+        "{}",
+        stderr(&o)
+    );
+}
