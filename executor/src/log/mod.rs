@@ -10,6 +10,7 @@ pub mod plot;
 mod reader;
 mod recorder;
 pub mod records;
+pub mod scene;
 pub mod summary;
 pub mod synthetic;
 mod topic;

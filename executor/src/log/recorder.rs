@@ -70,12 +70,14 @@ enum Family {
     Timing,
     GroundTruthBase,
     GroundTruthContact,
+    Scene,
 }
 
 impl Family {
-    fn topic(self, contact: &str) -> Topic {
+    fn topic_name(self, contact: &str) -> String {
         let c = || contact.to_owned();
-        match self {
+        let topic = match self {
+            Family::Scene => return super::scene::SCENE_TOPIC.to_owned(),
             Family::Joints => Topic::Joints,
             Family::Contact => Topic::Contact(c()),
             Family::Com => Topic::Com,
@@ -86,7 +88,8 @@ impl Family {
             Family::Timing => Topic::Timing,
             Family::GroundTruthBase => Topic::GroundTruthBase,
             Family::GroundTruthContact => Topic::GroundTruthContact(c()),
-        }
+        };
+        topic.to_string()
     }
 }
 
@@ -235,6 +238,15 @@ impl Recorder {
         self.write(Family::GroundTruthContact, contact, time_s, r)
     }
 
+    /// `/scene`: a Foxglove 3D scene update (environment boxes, contact patches).
+    pub fn write_scene(
+        &mut self,
+        time_s: f64,
+        scene: &super::scene::SceneUpdate,
+    ) -> Result<(), LogError> {
+        self.write(Family::Scene, "", time_s, scene)
+    }
+
     /// Writes the summary and footer, flushes and syncs the file. Returns its path.
     pub fn finish(mut self) -> Result<PathBuf, LogError> {
         let path = self.path.clone();
@@ -269,7 +281,7 @@ impl Recorder {
         if !(time_s.is_finite() && time_s >= 0.0) {
             return Err(LogError::BadTime {
                 path: self.path.clone(),
-                topic: family.topic(contact).to_string(),
+                topic: family.topic_name(contact),
                 time_s,
             });
         }
@@ -277,7 +289,7 @@ impl Recorder {
         self.buffer.clear();
         serde_json::to_writer(&mut self.buffer, record).map_err(|source| LogError::Encode {
             path: self.path.clone(),
-            topic: family.topic(contact).to_string(),
+            topic: family.topic_name(contact),
             source,
         })?;
         let sequence = self.sequences.entry(channel).or_insert(0);
@@ -324,7 +336,7 @@ impl Recorder {
                 id
             }
         };
-        let topic = family.topic(contact).to_string();
+        let topic = family.topic_name(contact);
         let id = writer
             .add_channel(schema, &topic, "json", &BTreeMap::new())
             .map_err(|source| LogError::Write { path, source })?;

@@ -26,6 +26,7 @@ use std::f64::consts::TAU;
 use std::path::Path;
 
 use super::records::*;
+use super::scene::{SceneBox, SceneUpdate};
 use super::{LogError, Recorder, RunInfo};
 
 pub const DT_S: f64 = 0.01;
@@ -81,6 +82,39 @@ pub fn write_synthetic_log(path: &Path, ending: SyntheticEnding) -> Result<(), L
         joint_names: JOINTS.iter().map(|s| s.to_string()).collect(),
     };
     let mut rec = Recorder::create(path, &run)?;
+    let grey = [0.6, 0.6, 0.65, 0.6];
+    let scene_box =
+        |id: &str, p: [f64; 3], rpy: [f64; 3], size: [f64; 3], rgba: [f64; 4]| SceneBox {
+            id: id.to_owned(),
+            position_world_m: p,
+            rpy_world_rad: rpy,
+            size_m: size,
+            rgba,
+        };
+    let scene = [
+        scene_box(
+            "obstacle/floor",
+            [0.0, 0.0, -0.05],
+            [0.0; 3],
+            [2.0, 2.0, 0.1],
+            grey,
+        ),
+        scene_box(
+            "obstacle/wall",
+            [0.5, 0.35, 1.0],
+            [0.0; 3],
+            [0.1, 1.0, 1.2],
+            grey,
+        ),
+        scene_box(
+            "patch/RightHandPad",
+            [0.30, -0.35, 0.95],
+            [0.0; 3],
+            [0.2, 0.1, 0.005],
+            [0.9, 0.3, 0.1, 1.0],
+        ),
+    ];
+    rec.write_scene(0.0, &SceneUpdate::from_boxes(0.0, &scene))?;
     let stop_s = match ending {
         SyntheticEnding::Completed => f64::INFINITY,
         _ => 8.0,
