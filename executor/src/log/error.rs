@@ -44,6 +44,8 @@ pub enum LogError {
         target: usize,
         joints: usize,
     },
+    #[error("{path}: ground truth on a run with the robot {link}: only a simulation knows it")]
+    GroundTruthFromRobot { path: PathBuf, link: String },
     #[error(
         "contact name {name:?} cannot be a topic segment (empty, or contains '/' or whitespace)"
     )]

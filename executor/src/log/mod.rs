@@ -17,6 +17,6 @@ mod topic;
 
 pub use error::LogError;
 pub use reader::{read_log, read_log_bytes, LogFile, RunLog, Stamped};
-pub use recorder::{Recorder, RunInfo, LOG_FORMAT, RUN_METADATA_NAME};
+pub use recorder::{Recorder, RunBackend, RunInfo, LOG_FORMAT, RUN_METADATA_NAME};
 pub use summary::{summarize, Summary};
 pub use topic::{check_contact_name, Topic};

@@ -8,7 +8,7 @@ use mcap::read::{ChunkFlattener, Options};
 use mcap::records::Record;
 use serde::de::DeserializeOwned;
 
-use super::recorder::{RunInfo, LOG_FORMAT, RUN_METADATA_NAME};
+use super::recorder::{RunBackend, RunInfo, LOG_FORMAT, RUN_METADATA_NAME};
 use super::records::*;
 use super::topic::Topic;
 use super::LogError;
@@ -244,7 +244,10 @@ fn run_info(path: &Path, m: &BTreeMap<String, String>) -> Result<RunInfo, LogErr
         plan_name: get("plan")?.clone(),
         plan_state_count,
         robot: get("robot")?.clone(),
-        backend: get("backend")?.clone(),
+        backend: {
+            let b = get("backend")?;
+            RunBackend::parse(b).ok_or_else(|| bad(format!("run metadata backend {b:?}")))?
+        },
         control_period_s,
         joint_names,
     })
@@ -264,7 +267,7 @@ mod tests {
             plan_name: "round-trip".into(),
             plan_state_count: 2,
             robot: "hrp4".into(),
-            backend: "sim".into(),
+            backend: RunBackend::Simulation,
             control_period_s: 0.005,
             joint_names: vec!["A".into(), "B".into()],
         }
@@ -626,6 +629,33 @@ mod tests {
                 && e.contains("topic /balance, message 7 at 2 s: invalid type"),
             "{e}"
         );
+        std::fs::remove_file(&path).ok();
+    }
+
+    #[test]
+    fn ground_truth_is_refused_on_a_real_robot_run() {
+        let path = temp_path("robot");
+        let mut run = run_info();
+        run.backend = RunBackend::Robot {
+            link: "udp://hrp4:4444".into(),
+        };
+        let mut rec = Recorder::create(&path, &run).unwrap();
+        let e = rec
+            .write_ground_truth_base(
+                0.0,
+                &GroundTruthBaseRecord {
+                    position_world_m: [0.0; 3],
+                    orientation_world_xyzw: [0.0, 0.0, 0.0, 1.0],
+                },
+            )
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("ground truth on a run with the robot udp://hrp4:4444"),
+            "{e}"
+        );
+        rec.finish().unwrap();
+        assert_eq!(read_log(&path).unwrap().run.backend, run.backend);
         std::fs::remove_file(&path).ok();
     }
 

@@ -28,8 +28,8 @@ pub struct RunInfo {
     pub plan_state_count: usize,
     /// The robot (its description's name or directory).
     pub robot: String,
-    /// Where the controller ran: `sim` (rapier) or the robot link, e.g. `udp://…`.
-    pub backend: String,
+    /// Where the controller ran; ground truth can only come from a simulation.
+    pub backend: RunBackend,
     /// Control period, s.
     pub control_period_s: f64,
     /// Names of the joints, in the order of [`JointsRecord`]'s vectors.
@@ -43,7 +43,7 @@ impl RunInfo {
         m.insert("plan".into(), self.plan_name.clone());
         m.insert("plan_state_count".into(), self.plan_state_count.to_string());
         m.insert("robot".into(), self.robot.clone());
-        m.insert("backend".into(), self.backend.clone());
+        m.insert("backend".into(), self.backend.to_string());
         m.insert("control_period_s".into(), self.control_period_s.to_string());
         m.insert(
             "joint_names".into(),
@@ -54,6 +54,45 @@ impl RunInfo {
             env!("CARGO_PKG_VERSION").to_owned(),
         );
         m
+    }
+}
+
+/// Where a run's controller ran. Metadata strings: `sim`, `robot:<link>`, `synthetic`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RunBackend {
+    /// The rapier simulation: ground truth is available.
+    Simulation,
+    /// A real robot over its link (e.g. `udp://hrp4:4444`): no ground truth.
+    Robot { link: String },
+    /// Closed-form test signals ([`super::synthetic`]).
+    Synthetic,
+}
+
+impl RunBackend {
+    /// Whether the backend knows the true state of the world.
+    pub fn has_ground_truth(&self) -> bool {
+        !matches!(self, RunBackend::Robot { .. })
+    }
+
+    /// Parses the metadata string written by `Display`.
+    pub fn parse(s: &str) -> Option<RunBackend> {
+        match s {
+            "sim" => Some(RunBackend::Simulation),
+            "synthetic" => Some(RunBackend::Synthetic),
+            _ => s.strip_prefix("robot:").map(|link| RunBackend::Robot {
+                link: link.to_owned(),
+            }),
+        }
+    }
+}
+
+impl std::fmt::Display for RunBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunBackend::Simulation => f.write_str("sim"),
+            RunBackend::Robot { link } => write!(f, "robot:{link}"),
+            RunBackend::Synthetic => f.write_str("synthetic"),
+        }
     }
 }
 
@@ -103,6 +142,7 @@ impl Family {
 /// the first one of each topic; the JSON goes into a reused buffer.
 pub struct Recorder {
     path: PathBuf,
+    backend: RunBackend,
     writer: Option<mcap::Writer<BufWriter<File>>>,
     joint_count: usize,
     schemas: HashMap<&'static str, u16>,
@@ -141,6 +181,7 @@ impl Recorder {
             })?;
         Ok(Recorder {
             path,
+            backend: run.backend.clone(),
             writer: Some(writer),
             joint_count: run.joint_names.len(),
             schemas: HashMap::new(),
@@ -219,22 +260,24 @@ impl Recorder {
         self.write(Family::Timing, "", time_s, r)
     }
 
-    /// `/ground_truth/base` (simulator only).
+    /// `/ground_truth/base`; refused on a real robot's run.
     pub fn write_ground_truth_base(
         &mut self,
         time_s: f64,
         r: &GroundTruthBaseRecord,
     ) -> Result<(), LogError> {
+        self.check_ground_truth()?;
         self.write(Family::GroundTruthBase, "", time_s, r)
     }
 
-    /// `/ground_truth/contacts/<contact>` (simulator only).
+    /// `/ground_truth/contacts/<contact>`; refused on a real robot's run.
     pub fn write_ground_truth_contact(
         &mut self,
         time_s: f64,
         contact: &str,
         r: &GroundTruthContactRecord,
     ) -> Result<(), LogError> {
+        self.check_ground_truth()?;
         self.write(Family::GroundTruthContact, contact, time_s, r)
     }
 
@@ -269,6 +312,16 @@ impl Recorder {
             source,
         })?;
         Ok(path)
+    }
+
+    fn check_ground_truth(&self) -> Result<(), LogError> {
+        match &self.backend {
+            RunBackend::Robot { link } => Err(LogError::GroundTruthFromRobot {
+                path: self.path.clone(),
+                link: link.clone(),
+            }),
+            _ => Ok(()),
+        }
     }
 
     fn write<T: LogRecord>(

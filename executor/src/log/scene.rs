@@ -208,7 +208,7 @@ mod tests {
             plan_name: "scene".into(),
             plan_state_count: 1,
             robot: "hrp4".into(),
-            backend: "sim".into(),
+            backend: crate::log::RunBackend::Simulation,
             control_period_s: 0.005,
             joint_names: vec![],
         };

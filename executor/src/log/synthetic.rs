@@ -77,7 +77,7 @@ pub fn write_synthetic_log(path: &Path, ending: SyntheticEnding) -> Result<(), L
         plan_name: "synthetic".into(),
         plan_state_count: STATES.len(),
         robot: "none (synthetic signals)".into(),
-        backend: "synthetic".into(),
+        backend: crate::log::RunBackend::Synthetic,
         control_period_s: DT_S,
         joint_names: JOINTS.iter().map(|s| s.to_string()).collect(),
     };
