@@ -3,7 +3,8 @@
 //!
 //! Mostly not implemented yet (see README.md, "Status"). It fixes the dependency direction (the
 //! executor reuses the planner's balance core online, every control cycle) and holds [`udp`], the
-//! HRP-4 link's wire protocol (codec and handshake, no sockets yet).
+//! HRP-4 link's wire protocol (codec and handshake, no sockets yet), and [`log`]: the run log
+//! (MCAP), its end-of-run summary and plots.
 
 pub use planner::balance;
 
