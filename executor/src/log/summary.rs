@@ -92,6 +92,17 @@ pub struct TrajectoryTracking {
     pub max_error_m: f64,
 }
 
+/// Tracking of the CoM target during one state.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ComTracking {
+    pub state_index: usize,
+    pub state: String,
+    pub samples: usize,
+    /// RMS of ‖measured − target‖ (world, 3D), m.
+    pub rms_error_m: f64,
+    pub max_error_m: f64,
+}
+
 /// The friction estimate at the end of one slide (a run of updating estimator cycles).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FrictionAtSlideEnd {
@@ -158,6 +169,7 @@ pub struct Summary {
     pub states: Vec<StateSummary>,
     pub normal_force: Vec<ForceTracking>,
     pub trajectory: Vec<TrajectoryTracking>,
+    pub com: Vec<ComTracking>,
     pub friction: Vec<FrictionAtSlideEnd>,
     pub chebyshev: Option<RadiusSummary>,
     pub fall: FallSummary,
@@ -226,6 +238,28 @@ pub fn summarize(file: &LogFile) -> Summary {
         }
     }
 
+    let com: Vec<ComTracking> = group_by_state(&states, &log.com, |_| true)
+        .into_iter()
+        .map(|(state, samples)| {
+            let errors: Vec<f64> = samples
+                .iter()
+                .map(|s| {
+                    distance(
+                        &s.record.position_measured_world_m,
+                        &s.record.position_target_world_m,
+                    )
+                })
+                .collect();
+            ComTracking {
+                state_index: state.index,
+                state: state.name.clone(),
+                samples: errors.len(),
+                rms_error_m: rms(&errors),
+                max_error_m: max_abs(&errors),
+            }
+        })
+        .collect();
+
     // Stable sorts: by state, then (already) by contact name.
     normal_force.sort_by_key(|f| f.state_index);
     trajectory.sort_by_key(|t| t.state_index);
@@ -284,6 +318,7 @@ pub fn summarize(file: &LogFile) -> Summary {
         states,
         normal_force,
         trajectory,
+        com,
         friction,
         chebyshev,
         fall,
@@ -600,6 +635,25 @@ impl fmt::Display for Summary {
                 )?;
             }
         }
+        if !self.com.is_empty() {
+            writeln!(f)?;
+            writeln!(f, "CoM (‖measured − target‖)")?;
+            writeln!(
+                f,
+                "  {:<24} {:>9} {:>9} {:>8}",
+                "state", "RMS mm", "max mm", "cycles"
+            )?;
+            for c in &self.com {
+                writeln!(
+                    f,
+                    "  {:<24} {:>9.2} {:>9.2} {:>8}",
+                    c.state,
+                    c.rms_error_m * 1e3,
+                    c.max_error_m * 1e3,
+                    c.samples
+                )?;
+            }
+        }
         if !self.friction.is_empty() {
             writeln!(f)?;
             writeln!(f, "friction estimate at the end of each slide")?;
@@ -738,6 +792,15 @@ mod tests {
             (tr.rms_error_m - CIRCLE_RADIAL_ERROR_M).abs() < 1e-12,
             "{tr:?}"
         );
+
+        // The CoM is 1 mm from its target at every cycle (a circle about it in x–y).
+        assert_eq!(s.com.len(), 4);
+        for c in &s.com {
+            assert!(
+                (c.rms_error_m - 1e-3).abs() < 1e-12 && (c.max_error_m - 1e-3).abs() < 1e-12,
+                "{c:?}"
+            );
+        }
 
         // One slide per hand, ending at the last wiping cycle.
         assert_eq!(s.friction.len(), 2);
