@@ -497,6 +497,29 @@ mod tests {
     }
 
     #[test]
+    fn a_recorder_dropped_by_a_panic_leaves_a_readable_file() {
+        let path = temp_path("panic");
+        let p = path.clone();
+        let unwound = std::panic::catch_unwind(move || {
+            let mut rec = Recorder::create(&p, &run_info()).unwrap();
+            for i in 0..300 {
+                rec.write_balance(
+                    i as f64 * 0.005,
+                    &BalanceRecord {
+                        chebyshev_radius: 0.02,
+                        status: BalanceVerdict::Feasible,
+                    },
+                )
+                .unwrap();
+            }
+            panic!("a controller bug");
+        });
+        assert!(unwound.is_err());
+        assert_eq!(read_log(&path).unwrap().log.balance.len(), 300);
+        std::fs::remove_file(&path).ok();
+    }
+
+    #[test]
     fn bad_files_are_rejected_naming_the_file_and_the_problem() {
         let path = temp_path("bad");
         let mut rec = Recorder::create(&path, &run_info()).unwrap();
