@@ -1,0 +1,505 @@
+//! Physics checks of the simulator against analytic cases and the model's own numbers.
+//!
+//! Every check compares a simulated quantity with one computed without rapier: free fall with
+//! `g`, a resting box's contact force with `m g`, a sliding box's deceleration with `μ g`, the
+//! standing robot's foot forces with the model's weight. The robot tests run a few seconds of
+//! physics; deps are built with opt-level 2 in debug, so they take seconds.
+
+use std::path::PathBuf;
+
+use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
+use planner::robot::collision::Obstacle;
+use planner::robot::configuration::set_base_pose;
+use planner::robot::{forward_kinematics, load_robot, LoadOptions, LoadedRobot, RobotData};
+use planner::stance::STANDARD_GRAVITY_MPS2;
+use rapier3d::dynamics::RigidBodyBuilder;
+use rapier3d::geometry::ColliderBuilder;
+use rapier3d::math::Vector;
+use rapier3d::prelude::CoefficientCombineRule;
+
+use super::*;
+use crate::backend::{JointTargets, Robot};
+
+const G: f64 = STANDARD_GRAVITY_MPS2;
+
+fn hrp4() -> LoadedRobot {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../environments/robots/hrp4/hrp4.robot.json");
+    match load_robot(&path, &LoadOptions::default()) {
+        Ok(r) => r,
+        Err(e) => panic!("shipped robot does not load: {e}"),
+    }
+}
+
+fn empty_environment() -> SimEnvironment {
+    SimEnvironment {
+        surfaces: Vec::new(),
+        obstacles: Vec::new(),
+        gravity_world_mps2: Vector3::new(0.0, 0.0, -G),
+    }
+}
+
+/// A dynamic box of half-extents `h` and mass `mass_kg` tracked as body 0, at `z_m`, with
+/// initial velocity `v_mps` and friction 1 (Multiply, like the robot's colliders).
+fn add_box(
+    world: &mut SimWorld,
+    h: [f32; 3],
+    mass_kg: f32,
+    z_m: f32,
+    v_mps: [f32; 3],
+) -> rapier3d::dynamics::RigidBodyHandle {
+    world.track_bodies(1);
+    let physics = &mut world.physics;
+    let body = physics.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(Vector::new(0.0, 0.0, z_m))
+            .linvel(Vector::new(v_mps[0], v_mps[1], v_mps[2]))
+            .can_sleep(false),
+    );
+    let volume = 8.0 * h[0] * h[1] * h[2];
+    physics.colliders.insert_with_parent(
+        ColliderBuilder::cuboid(h[0], h[1], h[2])
+            .density(mass_kg / volume)
+            .friction(1.0)
+            .friction_combine_rule(CoefficientCombineRule::Multiply)
+            .restitution(0.0)
+            .user_data(ColliderTag::Robot(0).encode()),
+        body,
+        &mut physics.bodies,
+    );
+    body
+}
+
+#[test]
+fn free_falling_box_accelerates_at_g() {
+    let mut world = SimWorld::new(&empty_environment(), &SimOptions::default()).expect("world");
+    let body = add_box(&mut world, [0.1, 0.1, 0.1], 2.0, 10.0, [0.0; 3]);
+    let n = 500;
+    for _ in 0..n {
+        world.step();
+    }
+    let t = n as f64 * 1e-3;
+    let rb = &world.physics.bodies[body];
+    let vz = rb.linvel().z as f64;
+    let z = rb.translation().z as f64;
+    assert!((vz + G * t).abs() < 1e-3, "v_z = {vz}, expected {}", -G * t);
+    // Symplectic Euler: z = z0 − g dt² n(n+1)/2, within half a step of ½ g t².
+    let expected = 10.0 - 0.5 * G * t * t;
+    assert!(
+        (z - expected).abs() < G * 1e-3 * t,
+        "z = {z}, expected {expected}"
+    );
+}
+
+#[test]
+fn resting_box_contact_impulses_sum_to_its_weight() {
+    let mut world = SimWorld::new(
+        &SimEnvironment::flat_floor(0.7, 2.0),
+        &SimOptions::default(),
+    )
+    .expect("world");
+    let (m, h) = (3.0f64, 0.1f32);
+    add_box(&mut world, [h, h, h], m as f32, h + 0.002, [0.0; 3]);
+    for _ in 0..300 {
+        world.step();
+    }
+    let mut out = [ContactImpulse::default()];
+    world.take_contact_impulses(&mut out);
+    for _ in 0..500 {
+        world.step();
+    }
+    let duration = world.take_contact_impulses(&mut out);
+    assert!((duration - 0.5).abs() < 1e-6);
+    let bottom = Vector3::new(0.0, 0.0, 0.0);
+    let (f, moment) = out[0].mean_wrench_at(&bottom, duration);
+    println!("resting box: force {f:?} N, moment at the bottom centre {moment:?} N·m");
+    assert!(
+        (f.z - m * G).abs() < 2e-3 * m * G,
+        "f_z = {} vs m g = {}",
+        f.z,
+        m * G
+    );
+    assert!(f.xy().norm() < 1e-3 * m * G, "tangential {f:?}");
+    // Centre of pressure at the face centre: no moment about it.
+    assert!(moment.norm() < 1e-3 * m * G * h as f64, "{moment:?}");
+}
+
+/// Deceleration of a box launched at 2 m/s along x on `environment`, measured between 0.1 s
+/// and 0.4 s (it stops after 2/(μ g) s), and the mean friction-to-normal force ratio of the
+/// contact impulses over that span.
+fn sliding_box(environment: &SimEnvironment, options: &SimOptions) -> (f64, f64) {
+    let mut world = SimWorld::new(environment, options).expect("world");
+    let h = 0.1f32;
+    let body = add_box(&mut world, [h, h, h], 2.0, h + 1e-4, [2.0, 0.0, 0.0]);
+    let mut out = [ContactImpulse::default()];
+    for _ in 0..100 {
+        world.step();
+    }
+    world.take_contact_impulses(&mut out);
+    let v1 = world.physics.bodies[body].linvel().x as f64;
+    for _ in 0..300 {
+        world.step();
+    }
+    let v2 = world.physics.bodies[body].linvel().x as f64;
+    let duration = world.take_contact_impulses(&mut out);
+    assert!(v2 > 0.05, "the box stopped: v = {v2}");
+    let (f, _) = out[0].mean_wrench_at(&Vector3::zeros(), duration);
+    ((v1 - v2) / 0.3, -f.x / f.z)
+}
+
+#[test]
+fn sliding_box_decelerates_at_mu_g_with_the_surface_friction() {
+    for mu in [0.25, 0.5] {
+        let (decel, ratio) =
+            sliding_box(&SimEnvironment::flat_floor(mu, 5.0), &SimOptions::default());
+        println!(
+            "μ = {mu}: deceleration {decel:.4} m/s² (μ g = {:.4}), |f_t|/f_n = {ratio:.4}",
+            mu * G
+        );
+        assert!(
+            (decel - mu * G).abs() < 0.01 * mu * G,
+            "μ = {mu}: {decel} vs {}",
+            mu * G
+        );
+        // The impulses read back (normal and reconstructed tangent) give the same μ.
+        assert!((ratio - mu).abs() < 0.01 * mu, "μ = {mu}: ratio {ratio}");
+    }
+}
+
+#[test]
+fn friction_override_replaces_the_surface_friction() {
+    let options = SimOptions {
+        friction_override: [("floor".to_owned(), 0.1)].into(),
+        ..SimOptions::default()
+    };
+    let (decel, _) = sliding_box(&SimEnvironment::flat_floor(0.5, 5.0), &options);
+    assert!((decel - 0.1 * G).abs() < 0.01 * 0.1 * G, "{decel}");
+    let bad = SimOptions {
+        friction_override: [("flor".to_owned(), 0.1)].into(),
+        ..SimOptions::default()
+    };
+    let e = SimWorld::new(&SimEnvironment::flat_floor(0.5, 5.0), &bad)
+        .err()
+        .expect("unknown surface")
+        .to_string();
+    assert!(
+        e.contains("friction_override.flor") && e.contains("floor"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_surface_on_an_obstacle_face_keeps_its_own_friction() {
+    // The floor block's top face is the floor surface: contacts there take the surface's μ
+    // (0.3), not the obstacle's (0.9), however rapier splits them between the two colliders.
+    let mut env = SimEnvironment::flat_floor(0.3, 5.0);
+    env.obstacles.push(
+        Obstacle::new_box(
+            "floor block",
+            Isometry3::translation(0.0, 0.0, -0.25),
+            Vector3::new(5.0, 5.0, 0.25),
+        )
+        .expect("box"),
+    );
+    let options = SimOptions {
+        obstacle_friction: 0.9,
+        ..SimOptions::default()
+    };
+    let (decel, ratio) = sliding_box(&env, &options);
+    println!(
+        "surface on an obstacle: deceleration {decel:.4} (0.3 g = {:.4}), ratio {ratio:.4}",
+        0.3 * G
+    );
+    assert!((decel - 0.3 * G).abs() < 0.01 * 0.3 * G, "{decel}");
+    // Off the surface patch the obstacle's friction applies.
+    let mut small = env.clone();
+    small.surfaces[0].vertices_local_m = vec![
+        Vector2::new(-0.5, -0.5),
+        Vector2::new(-0.3, -0.5),
+        Vector2::new(-0.3, 0.5),
+        Vector2::new(-0.5, 0.5),
+    ];
+    let mut world = SimWorld::new(&small, &options).expect("world");
+    let body = add_box(
+        &mut world,
+        [0.1, 0.1, 0.1],
+        2.0,
+        0.1 + 1e-4,
+        [1.0, 0.0, 0.0],
+    );
+    for _ in 0..50 {
+        world.step();
+    }
+    let v1 = world.physics.bodies[body].linvel().x as f64;
+    for _ in 0..50 {
+        world.step();
+    }
+    let v2 = world.physics.bodies[body].linvel().x as f64;
+    let decel = (v1 - v2) / 0.05;
+    assert!((decel - 0.9 * G).abs() < 0.02 * 0.9 * G, "{decel}");
+}
+
+#[test]
+fn half_sitting_on_floor_puts_the_soles_at_zero_height() {
+    let robot = hrp4();
+    let q = half_sitting_on_floor(&robot);
+    let mut data = RobotData::new(&robot.model);
+    forward_kinematics(&robot.model, &mut data, &q);
+    for foot in ["RightFoot", "LeftFoot"] {
+        let id = robot.model.frame_id(foot).expect("foot");
+        let pose = data.pose_world_frame(id);
+        assert!(
+            pose.translation.z.abs() < 1e-9,
+            "{foot}: {}",
+            pose.translation.z
+        );
+        assert!((pose.rotation * Vector3::z()).z > 1.0 - 1e-9);
+    }
+}
+
+#[test]
+fn free_falling_robot_reads_no_specific_force() {
+    let robot = hrp4();
+    let mut q = robot.description.half_sitting(&robot.model);
+    set_base_pose(
+        &robot.model,
+        &mut q,
+        &Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 5.0),
+            UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3),
+        ),
+    );
+    let mut sim =
+        SimRobot::new(&robot, &empty_environment(), &q, SimOptions::default()).expect("robot");
+    let targets = JointTargets {
+        positions_rad: sim
+            .read_sensors()
+            .expect("sensors")
+            .joint_positions_rad
+            .clone(),
+    };
+    let mut worst_specific_force: f64 = 0.0;
+    for _ in 0..40 {
+        sim.write_targets(&targets).expect("step");
+        let s = sim.read_sensors().expect("sensors");
+        worst_specific_force = worst_specific_force.max(s.imu.linear_acceleration_imu_mps2.norm());
+        assert!(s
+            .force_sensors
+            .iter()
+            .all(|f| f.force_sensor_n.norm() == 0.0));
+    }
+    let truth = sim.ground_truth();
+    let t = truth.time_s;
+    // Released at rest: the root origin's vertical velocity is −g t (its rotation is ~0).
+    let vz = truth.base_linear_velocity_world_mps.z;
+    println!("free fall: v_z = {vz:.5} m/s vs −g t = {:.5}; max |specific force| {worst_specific_force:.2e} m/s²", -G * t);
+    assert!((vz + G * t).abs() < 1e-2, "{vz} vs {}", -G * t);
+    assert!(worst_specific_force < 0.05, "{worst_specific_force}");
+}
+
+/// The robot standing at half-sitting on the floor for `seconds`, targets = initial posture.
+struct Standing {
+    robot: LoadedRobot,
+    sim: SimRobot,
+}
+
+fn standing() -> Standing {
+    let robot = hrp4();
+    let q0 = half_sitting_on_floor(&robot);
+    let sim = SimRobot::new(
+        &robot,
+        &SimEnvironment::flat_floor(0.5, 3.0),
+        &q0,
+        SimOptions::default(),
+    )
+    .expect("robot");
+    Standing { robot, sim }
+}
+
+#[test]
+fn standing_robot_holds_half_sitting_and_its_feet_carry_its_weight() {
+    let Standing { robot, mut sim } = standing();
+    let weight = robot.model.total_mass_kg() * G;
+    let targets = JointTargets {
+        positions_rad: robot
+            .model
+            .actuated_joints()
+            .map(|j| half_sitting_on_floor(&robot)[j.idx_q])
+            .collect(),
+    };
+    let (mut worst_force, mut worst_tracking, mut worst_truth) = (0.0f64, 0.0f64, 0.0f64);
+    let mut worst_acc: f64 = 0.0;
+    let cycles = 400; // 2 s
+    for cycle in 0..cycles {
+        sim.write_targets(&targets).expect("step");
+        let s = sim.read_sensors().expect("sensors").clone();
+        let truth = sim.ground_truth().clone();
+        assert!(
+            truth.fall.is_none(),
+            "fell at cycle {cycle}: {:?}",
+            truth.fall
+        );
+        if cycle < 100 {
+            continue; // the first 0.5 s: settling onto the contacts
+        }
+        // Each foot sensor's reading, moved to the world at the sole, equals the truth there.
+        let mut fz = 0.0;
+        for (sensor, surface, frame) in [
+            ("RightFootForceSensor", "RightFoot", "rfsensor"),
+            ("LeftFootForceSensor", "LeftFoot", "lfsensor"),
+        ] {
+            let reading = s.force_sensor(sensor).expect("sensor");
+            let t = truth.contact(surface).expect("surface");
+            let mut data = RobotData::new(&robot.model);
+            forward_kinematics(&robot.model, &mut data, &truth.q);
+            let pose_s = *data.pose_world_frame(robot.model.frame_id(frame).expect("frame"));
+            let f_world = pose_s.rotation * reading.force_sensor_n;
+            let m_world_sensor = pose_s.rotation * reading.torque_sensor_nm;
+            let lever = pose_s.translation.vector - t.pose_world_surface.translation.vector;
+            let m_world_sole = m_world_sensor + lever.cross(&f_world);
+            worst_truth = worst_truth
+                .max((f_world - t.force_world_n).norm())
+                .max((m_world_sole - t.torque_world_nm).norm());
+            fz += f_world.z;
+            // The centre of pressure lies on the sole.
+            let cop_x = -t.torque_local_nm.y / t.force_local_n.z;
+            let cop_y = t.torque_local_nm.x / t.force_local_n.z;
+            assert!(
+                cop_x.abs() <= 0.12 + 1e-3 && cop_y.abs() <= 0.065 + 1e-3,
+                "{surface} CoP ({cop_x}, {cop_y})"
+            );
+        }
+        worst_force = worst_force.max((fz - weight).abs() / weight);
+        for (k, (q, t)) in s
+            .joint_positions_rad
+            .iter()
+            .zip(&targets.positions_rad)
+            .enumerate()
+        {
+            if (q - t).abs() > worst_tracking && cycle == cycles - 1 {
+                println!("{}: error {:.5}", sim.joint_names()[k], q - t);
+            }
+            worst_tracking = worst_tracking.max((q - t).abs());
+        }
+        worst_acc = worst_acc.max(
+            (s.imu.orientation_world_imu * s.imu.linear_acceleration_imu_mps2
+                - Vector3::new(0.0, 0.0, G))
+            .norm(),
+        );
+    }
+    println!(
+        "standing 2 s: worst |Σ f_z − m g| / m g = {worst_force:.4}, worst joint tracking error {worst_tracking:.5} rad, \
+         F/T vs truth {worst_truth:.2e}, IMU specific force off +g by ≤ {worst_acc:.3} m/s²"
+    );
+    assert!(worst_force < 0.02, "{worst_force}");
+    assert!(worst_truth < 1e-6 * weight, "{worst_truth}");
+    // Tracking: a joint's steady error is its gravity torque over its stiffness (≤ 0.02 rad at
+    // full effort); measured here ~3e-3 rad at half-sitting.
+    assert!(worst_tracking < 5e-3, "{worst_tracking}");
+    assert!(worst_acc < 0.5, "{worst_acc}");
+    let com = sim.ground_truth().com_world_m;
+    let mut data = RobotData::new(&robot.model);
+    forward_kinematics(&robot.model, &mut data, &sim.ground_truth().q);
+    let com_model = planner::robot::center_of_mass(&robot.model, &mut data);
+    assert!((com - com_model).norm() < 1e-4, "{com} vs {com_model}");
+}
+
+#[test]
+fn bad_targets_are_errors_not_panics() {
+    let Standing { mut sim, .. } = standing();
+    let n = sim.joint_names().len();
+    let e = sim
+        .write_targets(&JointTargets {
+            positions_rad: vec![0.0; n - 1],
+        })
+        .expect_err("short");
+    assert!(e.to_string().contains(&format!("{n} joints")), "{e}");
+    let mut nan = vec![0.0; n];
+    nan[3] = f64::NAN;
+    let e = sim
+        .write_targets(&JointTargets { positions_rad: nan })
+        .expect_err("nan");
+    assert!(e.to_string().contains("positions_rad[3]"), "{e}");
+    let robot = hrp4();
+    let e = SimRobot::new(
+        &robot,
+        &empty_environment(),
+        &DVector::zeros(3),
+        SimOptions::default(),
+    )
+    .err()
+    .expect("short q");
+    assert!(e.to_string().contains("initial configuration"), "{e}");
+}
+
+#[test]
+fn simulated_model_matches_the_planner_model() {
+    // Independent of the sensors: the link poses of the multibody equal our FK, and the
+    // bodies' masses sum to the model's.
+    let Standing { robot, sim } = standing();
+    let truth = sim.ground_truth();
+    let mut data = RobotData::new(&robot.model);
+    forward_kinematics(&robot.model, &mut data, &truth.q);
+    let world = sim.world();
+    let mut mass = 0.0;
+    let mut worst: f64 = 0.0;
+    for (b, &h) in sim.body_handles().iter().enumerate() {
+        let rb = &world.physics.bodies[h];
+        mass += rb.mass() as f64;
+        let p = super::convert::from_pose(rb.position());
+        let ours = data.pose_world_body[b];
+        worst = worst.max((p.translation.vector - ours.translation.vector).norm());
+        worst = worst.max(p.rotation.angle_to(&ours.rotation));
+    }
+    assert!((mass - robot.model.total_mass_kg()).abs() < 1e-3, "{mass}");
+    assert!(worst < 1e-5, "{worst}");
+}
+
+#[test]
+#[ignore]
+fn debug_standing() {
+    let robot = hrp4();
+    let q0 = half_sitting_on_floor(&robot);
+    let env_f = |k: &str, d: f64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let options = SimOptions {
+        saturation_error_rad: env_f("SAT", 0.02),
+        solver_iterations: env_f("ITER", 4.0) as usize,
+        physics_step_s: env_f("DT", 1e-3),
+        damping_ratio: env_f("ZETA", 1.0),
+        ..SimOptions::default()
+    };
+    let mut sim = SimRobot::new(
+        &robot,
+        &SimEnvironment::flat_floor(env_f("MU", 0.5), 3.0),
+        &q0,
+        options,
+    )
+    .expect("robot");
+    let targets = JointTargets {
+        positions_rad: robot.model.actuated_joints().map(|j| q0[j.idx_q]).collect(),
+    };
+    for cycle in 0..400 {
+        sim.write_targets(&targets).expect("step");
+        if cycle % 40 == 0 {
+            let s = sim.read_sensors().unwrap().clone();
+            let t = sim.ground_truth();
+            let errs: Vec<String> = s
+                .joint_positions_rad
+                .iter()
+                .zip(&targets.positions_rad)
+                .zip(sim.joint_names())
+                .filter(|((q, t), _)| (*q - *t).abs() > 2e-3)
+                .map(|((q, t), n)| format!("{n} {:.4}", q - t))
+                .collect();
+            let (r, p, y) = t.pose_world_base.rotation.euler_angles();
+            println!("t={:.3} base {:.4?} rpy ({r:.4},{p:.4},{y:.4}) RF {:.1?} {:.2?} LF {:.1?} {:.2?} | {}", t.time_s, t.pose_world_base.translation.vector.as_slice(),
+              t.contacts[0].force_local_n.as_slice(), t.contacts[0].torque_local_nm.as_slice(),
+              t.contacts[1].force_local_n.as_slice(), t.contacts[1].torque_local_nm.as_slice(), errs.join(", "));
+        }
+    }
+}
