@@ -22,7 +22,9 @@ use planner::plan::LoadedPlan;
 use planner::robot::collision::{Obstacle, ShapeKind};
 use planner::scenario::{Scenario, Surface};
 use planner::stance::STANDARD_GRAVITY_MPS2;
-use rapier3d::geometry::{ColliderBuilder, ColliderSet};
+use rapier3d::geometry::{
+    ColliderBuilder, ColliderSet, Group, InteractionGroups, InteractionTestMode,
+};
 use rapier3d::math::Vector;
 use rapier3d::pipeline::{ActiveHooks, ContactModificationContext, PhysicsHooks};
 use rapier3d::prelude::CoefficientCombineRule;
@@ -157,6 +159,7 @@ impl SimEnvironment {
                     .friction(*mu as f32)
                     .friction_combine_rule(CoefficientCombineRule::Multiply)
                     .restitution(0.0)
+                    .collision_groups(environment_groups())
                     .user_data(ColliderTag::Surface(i).encode()),
             );
             patches.push(Patch {
@@ -180,11 +183,21 @@ impl SimEnvironment {
                     .friction_combine_rule(CoefficientCombineRule::Multiply)
                     .restitution(0.0)
                     .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
+                    .collision_groups(environment_groups())
                     .user_data(ColliderTag::Obstacle(i).encode()),
             );
         }
         Ok(EnvironmentHooks { patches })
     }
+}
+
+/// The environment is in its own group and meets everything (robot links and test bodies).
+fn environment_groups() -> InteractionGroups {
+    InteractionGroups::new(
+        super::robot::ENVIRONMENT_GROUP,
+        Group::ALL,
+        InteractionTestMode::And,
+    )
 }
 
 /// A rapier collider builder for one of our shapes, and the pose of rapier's shape in our shape

@@ -13,6 +13,10 @@ pub struct SimOptions {
     pub control_period_s: f64,
     /// rapier's solver substeps per physics step (default 4, rapier's default).
     pub solver_iterations: usize,
+    /// rapier's projected Gauss–Seidel sweeps per substep (default 2; rapier's default is 1).
+    /// With 1, the standing robot's two feet (a closed loop through the legs) kept ±10 N·m of
+    /// internal yaw torque and the hip yaw joints crept 2 mrad/s; with 2, ±1 N·m and no creep.
+    pub pgs_iterations: usize,
     /// Position error at which a joint's PD motor reaches its effort limit, rad (default
     /// 0.02): the stiffness of joint `i` is `k_i = effort_i / saturation_error_rad`.
     pub saturation_error_rad: f64,
@@ -39,6 +43,7 @@ impl Default for SimOptions {
             physics_step_s: 1e-3,
             control_period_s: 5e-3,
             solver_iterations: 4,
+            pgs_iterations: 2,
             saturation_error_rad: 0.02,
             damping_ratio: 1.0,
             robot_friction: 1.0,
@@ -104,6 +109,9 @@ impl SimOptions {
         }
         if self.solver_iterations == 0 {
             return Err(option_error("solver_iterations", "must be ≥ 1".into()));
+        }
+        if self.pgs_iterations == 0 {
+            return Err(option_error("pgs_iterations", "must be ≥ 1".into()));
         }
         let positive = [
             ("saturation_error_rad", self.saturation_error_rad),

@@ -34,6 +34,7 @@ use rapier3d::dynamics::{
     GenericJointBuilder, JointAxesMask, JointAxis, MotorModel, MultibodyJointHandle,
     MultibodyJointSet, RigidBodyBuilder, RigidBodyHandle,
 };
+use rapier3d::geometry::{Group, InteractionGroups, InteractionTestMode};
 use rapier3d::math::{Matrix, Vector};
 use rapier3d::prelude::{CoefficientCombineRule, MassProperties};
 
@@ -45,6 +46,11 @@ use super::tag::ColliderTag;
 use super::world::{ContactImpulse, SimWorld};
 use crate::backend::{BackendError, ForceSensorReading, ImuReading, JointTargets, Robot, Sensors};
 use planner::robot::collision::ShapeKind;
+
+/// Collision group of the robot's colliders.
+const ROBOT_GROUP: Group = Group::GROUP_1;
+/// Collision group of the environment's colliders (see `environment.rs`).
+pub(crate) const ENVIRONMENT_GROUP: Group = Group::GROUP_2;
 
 /// One position-controlled joint of the simulated robot (actuated or mimic).
 #[derive(Clone, Debug)]
@@ -283,6 +289,12 @@ impl SimRobot {
                     .friction(options.robot_friction as f32)
                     .friction_combine_rule(CoefficientCombineRule::Multiply)
                     .restitution(0.0)
+                    // Robot links collide with the environment only (self-collisions off).
+                    .collision_groups(InteractionGroups::new(
+                        ROBOT_GROUP,
+                        ENVIRONMENT_GROUP,
+                        InteractionTestMode::And,
+                    ))
                     .user_data(ColliderTag::Robot(i).encode());
                 let physics = &mut world.physics;
                 physics
@@ -563,6 +575,7 @@ impl SimRobot {
     }
 
     /// The rapier body of each model body, in model order.
+    #[cfg(test)]
     pub(crate) fn body_handles(&self) -> &[RigidBodyHandle] {
         &self.bodies
     }

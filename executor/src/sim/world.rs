@@ -96,14 +96,13 @@ impl SimWorld {
         physics.integration_parameters = IntegrationParameters {
             dt: options.physics_step_s as f32,
             num_solver_iterations: options.solver_iterations,
+            num_internal_pgs_iterations: options.pgs_iterations,
             // One Coulomb cone per contact point (the twist approximation has no per-point
             // friction to read back), and no clustering: impulses stay on the manifolds.
             friction_model: FrictionModel::Coulomb,
             contact_clustering: false,
             // No CCD: the robot's links move at well under a link's size per step.
             max_ccd_substeps: 0,
-            friction_in_bias_pass: std::env::var("FBP").is_ok(),
-            contact_recycling: std::env::var("NOREC").is_err(),
             ..IntegrationParameters::default()
         };
         let hooks = environment.insert_colliders(&mut physics.colliders, options)?;
