@@ -47,13 +47,26 @@ fn standing_period(c: &mut Criterion) {
             })
         },
     );
+    // The real-time factor from our own median over 400 periods (criterion's is in its report).
+    let mut periods_s: Vec<f64> = (0..400)
+        .map(|_| {
+            let start = std::time::Instant::now();
+            if let Err(e) = sim.write_targets(&targets) {
+                panic!("{e}");
+            }
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    periods_s.sort_by(f64::total_cmp);
+    let median_s = periods_s[periods_s.len() / 2];
     if let Some(fall) = &sim.ground_truth().fall {
         panic!("the robot fell during the benchmark: {fall}");
     }
     println!(
-        "control period {:.1} ms: real-time factor = {:.1} ms / median",
+        "one {:.1} ms control period: median {:.3} ms over 400 periods, real-time factor {:.2}",
         period_s * 1e3,
-        period_s * 1e3
+        median_s * 1e3,
+        period_s / median_s
     );
 }
 

@@ -11,11 +11,15 @@ pub struct SimOptions {
     /// Control period, s (default 5 ms, HRP-4's): one `write_targets` advances the physics by
     /// this much; it must be a whole number of physics steps.
     pub control_period_s: f64,
-    /// rapier's solver substeps per physics step (default 4, rapier's default).
+    /// rapier's solver substeps per physics step (default 1; rapier's default is 4). The
+    /// multibody's mass matrix is rebuilt every substep (rapier's `update_mass_matrix`, O(links ·
+    /// dofs²): two thirds of the time of a step for our 41-link, 42-dof robot), so substeps are
+    /// what costs; at a 1 ms step one substep already is 4× finer than rapier's default substep.
     pub solver_iterations: usize,
-    /// rapier's projected Gauss–Seidel sweeps per substep (default 2; rapier's default is 1).
-    /// With 1, the standing robot's two feet (a closed loop through the legs) kept ±10 N·m of
-    /// internal yaw torque and the hip yaw joints crept 2 mrad/s; with 2, ±1 N·m and no creep.
+    /// rapier's projected Gauss–Seidel sweeps per substep (default 4; rapier's default is 1).
+    /// With 4 substeps × 1 sweep, the standing robot's two feet (a closed loop through the legs)
+    /// kept ±10 N·m of internal yaw torque and its hip yaw joints crept 2 mrad/s; with 4 × 2 or
+    /// 1 × 4, ±1 N·m and no creep (`standing_robot_…` test).
     pub pgs_iterations: usize,
     /// Position error at which a joint's PD motor reaches its effort limit, rad (default
     /// 0.02): the stiffness of joint `i` is `k_i = effort_i / saturation_error_rad`.
@@ -42,8 +46,8 @@ impl Default for SimOptions {
         Self {
             physics_step_s: 1e-3,
             control_period_s: 5e-3,
-            solver_iterations: 4,
-            pgs_iterations: 2,
+            solver_iterations: 1,
+            pgs_iterations: 4,
             saturation_error_rad: 0.02,
             damping_ratio: 1.0,
             robot_friction: 1.0,

@@ -662,8 +662,23 @@ impl SimRobot {
         };
 
         // Force sensors: contact impulses on the sensor's links / period, at the sensor frame.
-        self.sensors.force_sensors.clear();
-        for s in &self.sensor_specs {
+        // The readings are updated in place (no allocation per cycle).
+        if self.sensors.force_sensors.len() != self.sensor_specs.len() {
+            self.sensors.force_sensors = self
+                .sensor_specs
+                .iter()
+                .map(|s| ForceSensorReading {
+                    name: s.name.clone(),
+                    force_sensor_n: Vector3::zeros(),
+                    torque_sensor_nm: Vector3::zeros(),
+                })
+                .collect();
+        }
+        for (s, reading) in self
+            .sensor_specs
+            .iter()
+            .zip(&mut self.sensors.force_sensors)
+        {
             let mut sum = ContactImpulse::default();
             for &b in &s.subtree {
                 sum.accumulate(&self.impulses[b]);
@@ -671,24 +686,20 @@ impl SimRobot {
             let pose_world_sensor = pose_world_body(s.body) * s.pose_body_sensor;
             let (f, m) = sum.mean_wrench_at(&pose_world_sensor.translation.vector, period_s);
             let r_inv = pose_world_sensor.rotation.inverse();
-            self.sensors.force_sensors.push(ForceSensorReading {
-                name: s.name.clone(),
-                force_sensor_n: r_inv * f,
-                torque_sensor_nm: r_inv * m,
-            });
+            reading.force_sensor_n = r_inv * f;
+            reading.torque_sensor_nm = r_inv * m;
         }
         self.sensors.cycle = self.cycle;
         self.sensors.time_s = self.world.time_s();
 
         // Ground truth.
-        let mut q = self.truth.q.clone();
-        set_base_pose(&self.model, &mut q, &pose_world_base);
+        set_base_pose(&self.model, &mut self.truth.q, &pose_world_base);
         for (j, &angle) in self
             .model
             .actuated_joints()
             .zip(&self.sensors.joint_positions_rad)
         {
-            q[j.idx_q] = angle;
+            self.truth.q[j.idx_q] = angle;
         }
         let (mut mass, mut moment) = (0.0, Vector3::zeros());
         for &h in &self.bodies {
@@ -696,41 +707,41 @@ impl SimRobot {
             mass += rb.mass() as f64;
             moment += rb.mass() as f64 * from_vector(rb.center_of_mass());
         }
-        let element_name = |t: ColliderTag| match t {
-            ColliderTag::Surface(i) => self
-                .world
-                .surface_friction()
-                .nth(i)
-                .map(|(n, _)| n.to_owned())
-                .unwrap_or_default(),
-            ColliderTag::Obstacle(i) => format!("obstacle {i}"),
-            ColliderTag::Robot(i) => format!("robot body {i}"),
-        };
-        let mut contacts = Vec::with_capacity(self.surface_specs.len());
-        for s in &self.surface_specs {
+        if self.truth.contacts.len() != self.surface_specs.len() {
+            self.truth.contacts = self
+                .surface_specs
+                .iter()
+                .map(|s| SurfaceContactTruth {
+                    name: s.name.clone(),
+                    pose_world_surface: Isometry3::identity(),
+                    force_world_n: Vector3::zeros(),
+                    torque_world_nm: Vector3::zeros(),
+                    force_local_n: Vector3::zeros(),
+                    torque_local_nm: Vector3::zeros(),
+                    touching: Vec::new(),
+                })
+                .collect();
+        }
+        for (s, truth) in self.surface_specs.iter().zip(&mut self.truth.contacts) {
             let mut sum = ContactImpulse::default();
-            let mut touching: Vec<String> = Vec::new();
+            truth.touching.clear();
             for &b in &s.subtree {
                 sum.accumulate(&self.impulses[b]);
                 if let Some(t) = self.touched[b] {
-                    let name = element_name(t);
-                    if !touching.contains(&name) {
-                        touching.push(name);
+                    let name = self.world.element_name(t);
+                    if !truth.touching.iter().any(|n| n == name) {
+                        truth.touching.push(name.to_owned());
                     }
                 }
             }
             let pose_world_surface = pose_world_body(s.body) * s.pose_body_surface;
             let (f, m) = sum.mean_wrench_at(&pose_world_surface.translation.vector, period_s);
             let r_inv = pose_world_surface.rotation.inverse();
-            contacts.push(SurfaceContactTruth {
-                name: s.name.clone(),
-                pose_world_surface,
-                force_world_n: f,
-                torque_world_nm: m,
-                force_local_n: r_inv * f,
-                torque_local_nm: r_inv * m,
-                touching,
-            });
+            truth.pose_world_surface = pose_world_surface;
+            truth.force_world_n = f;
+            truth.torque_world_nm = m;
+            truth.force_local_n = r_inv * f;
+            truth.torque_local_nm = r_inv * m;
         }
         if self.truth.fall.is_none() {
             let link_touch = self
@@ -741,7 +752,7 @@ impl SimRobot {
             self.truth.fall = if let Some((b, Some(t))) = link_touch {
                 Some(FallReason::LinkTouched {
                     link: self.model.bodies()[b].name.clone(),
-                    element: element_name(*t),
+                    element: self.world.element_name(*t).to_owned(),
                 })
             } else if pose_world_base.translation.z < self.options.fall_root_height_m {
                 Some(FallReason::RootTooLow {
@@ -752,17 +763,17 @@ impl SimRobot {
             };
         }
         self.truth.time_s = self.world.time_s();
-        self.truth.q = q;
         self.truth.pose_world_base = pose_world_base;
         self.truth.base_linear_velocity_world_mps = origin_velocity_world;
         self.truth.base_angular_velocity_world_radps = omega_world;
         self.truth.com_world_m = moment / mass;
-        self.truth.contacts = contacts;
-        self.truth.surface_friction = self
-            .world
-            .surface_friction()
-            .map(|(n, mu)| (n.to_owned(), mu))
-            .collect();
+        if self.truth.surface_friction.is_empty() {
+            self.truth.surface_friction = self
+                .world
+                .surface_friction()
+                .map(|(n, mu)| (n.to_owned(), mu))
+                .collect();
+        }
         Ok(())
     }
 }

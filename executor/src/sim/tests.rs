@@ -312,7 +312,8 @@ fn free_falling_robot_reads_no_specific_force() {
             .clone(),
     };
     let mut worst_specific_force: f64 = 0.0;
-    for _ in 0..40 {
+    let (mut t0, mut v0) = (0.0, 0.0);
+    for cycle in 0..40 {
         sim.write_targets(&targets).expect("step");
         let s = sim.read_sensors().expect("sensors");
         worst_specific_force = worst_specific_force.max(s.imu.linear_acceleration_imu_mps2.norm());
@@ -320,13 +321,21 @@ fn free_falling_robot_reads_no_specific_force() {
             .force_sensors
             .iter()
             .all(|f| f.force_sensor_n.norm() == 0.0));
+        if cycle == 0 {
+            t0 = sim.ground_truth().time_s;
+            v0 = sim.ground_truth().base_linear_velocity_world_mps.z;
+        }
     }
     let truth = sim.ground_truth();
-    let t = truth.time_s;
-    // Released at rest: the root origin's vertical velocity is −g t (its rotation is ~0).
-    let vz = truth.base_linear_velocity_world_mps.z;
-    println!("free fall: v_z = {vz:.5} m/s vs −g t = {:.5}; max |specific force| {worst_specific_force:.2e} m/s²", -G * t);
-    assert!((vz + G * t).abs() < 1e-2, "{vz} vs {}", -G * t);
+    let t = truth.time_s - t0;
+    // The root origin falls at g (its rotation stays ~0: the posture is held, nothing pushes).
+    let dv = truth.base_linear_velocity_world_mps.z - v0;
+    println!(
+        "free fall: Δv_z = {dv:.5} m/s over {t:.3} s vs −g t = {:.5}; max |specific force| \
+         {worst_specific_force:.2e} m/s²",
+        -G * t
+    );
+    assert!((dv + G * t).abs() < 1e-3, "{dv} vs {}", -G * t);
     assert!(worst_specific_force < 0.05, "{worst_specific_force}");
 }
 
@@ -361,6 +370,7 @@ fn standing_robot_holds_half_sitting_and_its_feet_carry_its_weight() {
             .collect(),
     };
     let (mut worst_force, mut worst_tracking, mut worst_truth) = (0.0f64, 0.0f64, 0.0f64);
+    let (mut worst_lateral, mut worst_yaw) = (0.0f64, 0.0f64);
     let mut worst_acc: f64 = 0.0;
     let cycles = 400; // 2 s
     for cycle in 0..cycles {
@@ -383,6 +393,10 @@ fn standing_robot_holds_half_sitting_and_its_feet_carry_its_weight() {
         ] {
             let reading = s.force_sensor(sensor).expect("sensor");
             let t = truth.contact(surface).expect("surface");
+            if cycle >= cycles - 200 {
+                worst_lateral = worst_lateral.max(t.force_local_n.xy().norm());
+                worst_yaw = worst_yaw.max(t.torque_local_nm.z.abs());
+            }
             let mut data = RobotData::new(&robot.model);
             forward_kinematics(&robot.model, &mut data, &truth.q);
             let pose_s = *data.pose_world_frame(robot.model.frame_id(frame).expect("frame"));
@@ -424,7 +438,16 @@ fn standing_robot_holds_half_sitting_and_its_feet_carry_its_weight() {
         "standing 2 s: worst |Σ f_z − m g| / m g = {worst_force:.4}, worst joint tracking error {worst_tracking:.5} rad, \
          F/T vs truth {worst_truth:.2e}, IMU specific force off +g by ≤ {worst_acc:.3} m/s²"
     );
+    println!(
+        "standing, last second: internal (tangential) foot force ≤ {worst_lateral:.2} N, \
+         yaw torque ≤ {worst_yaw:.2} N·m"
+    );
     assert!(worst_force < 0.02, "{worst_force}");
+    // Standing still, the feet carry no internal squeeze or twist beyond a few newtons.
+    assert!(
+        worst_lateral < 10.0 && worst_yaw < 3.0,
+        "{worst_lateral} N, {worst_yaw} N·m"
+    );
     assert!(worst_truth < 1e-6 * weight, "{worst_truth}");
     // Tracking: a joint's steady error is its gravity torque over its stiffness (≤ 0.02 rad at
     // full effort); measured here ~3e-3 rad at half-sitting.
@@ -486,4 +509,84 @@ fn simulated_model_matches_the_planner_model() {
     }
     assert!((mass - robot.model.total_mass_kg()).abs() < 1e-3, "{mass}");
     assert!(worst < 1e-5, "{worst}");
+}
+
+#[test]
+fn the_example_plan_environment_has_its_surfaces_and_friction() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../planner/src/plan/testdata/example.plan.json");
+    let plan = match planner::plan::load_plan_file(&path) {
+        Ok(p) => p,
+        Err(e) => panic!("{e}"),
+    };
+    let env = SimEnvironment::from_plan(&plan);
+    let options = SimOptions {
+        friction_override: [("board".to_owned(), 0.2)].into(),
+        ..SimOptions::default()
+    };
+    let world = SimWorld::new(&env, &options).expect("world");
+    let friction: Vec<(String, f64)> = world
+        .surface_friction()
+        .map(|(n, mu)| (n.to_owned(), mu))
+        .collect();
+    let expected: Vec<(String, f64)> = plan
+        .surfaces
+        .iter()
+        .map(|s| {
+            (
+                s.name.clone(),
+                if s.name == "board" { 0.2 } else { s.friction },
+            )
+        })
+        .collect();
+    assert_eq!(friction, expected);
+    assert_eq!(
+        world.physics.colliders.len(),
+        plan.surfaces.len() + plan.obstacles.len()
+    );
+    // Every surface collider's top face is the surface plane, facing its normal.
+    for (i, s) in plan.surfaces.iter().enumerate() {
+        let tag = ColliderTag::Surface(i);
+        let (_, c) = world
+            .physics
+            .colliders
+            .iter()
+            .find(|(_, c)| ColliderTag::decode(c.user_data) == Some(tag))
+            .expect("surface collider");
+        let centre = s.pose_world_surface.translation.vector;
+        let n = s.pose_world_surface.rotation * Vector3::z();
+        let above = super::convert::to_vector(&(centre + n * 1e-3));
+        let below = super::convert::to_vector(&(centre - n * 1e-3));
+        let pose = *c.position();
+        assert!(!c.shape().contains_point(&pose, above), "{}", s.name);
+        assert!(c.shape().contains_point(&pose, below), "{}", s.name);
+        assert!((c.friction() as f64 - expected[i].1).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn a_robot_pushed_over_falls_and_says_so() {
+    // Half-sitting, but both ankles commanded 0.5 rad forward: the robot tips over.
+    let Standing { robot, mut sim } = standing();
+    let q0 = half_sitting_on_floor(&robot);
+    let mut targets: Vec<f64> = robot.model.actuated_joints().map(|j| q0[j.idx_q]).collect();
+    for (k, name) in sim.joint_names().to_vec().iter().enumerate() {
+        if name.ends_with("ANKLE_P") {
+            targets[k] += 0.5;
+        }
+    }
+    let targets = JointTargets {
+        positions_rad: targets,
+    };
+    let mut fell_at = None;
+    for cycle in 0..600 {
+        sim.write_targets(&targets).expect("step");
+        if sim.ground_truth().fall.is_some() {
+            fell_at = Some(cycle);
+            break;
+        }
+    }
+    let fall = sim.ground_truth().fall.clone();
+    println!("pushed over: fall {fall:?} at cycle {fell_at:?}");
+    assert!(fell_at.is_some(), "no fall detected in 3 s");
 }

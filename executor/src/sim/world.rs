@@ -72,6 +72,7 @@ pub struct SimWorld {
     /// Friction of each environment surface as simulated (override applied).
     surface_friction: Vec<f64>,
     surface_names: Vec<String>,
+    obstacle_names: Vec<String>,
     impulses: Vec<ContactImpulse>,
     /// Which environment element each tracked body touched (normal impulse > 0) since the last
     /// take: the first one found, for the fall report.
@@ -115,6 +116,11 @@ impl SimWorld {
                 .iter()
                 .map(|s| s.name.clone())
                 .collect(),
+            obstacle_names: environment
+                .obstacles
+                .iter()
+                .map(|o| o.name.clone())
+                .collect(),
             impulses: Vec::new(),
             touched: Vec::new(),
             elapsed_s: 0.0,
@@ -134,6 +140,15 @@ impl SimWorld {
             .iter()
             .map(String::as_str)
             .zip(self.surface_friction.iter().copied())
+    }
+
+    /// The name of an environment element (surface or obstacle); a robot body's tag gives "".
+    pub fn element_name(&self, tag: ColliderTag) -> &str {
+        match tag {
+            ColliderTag::Surface(i) => self.surface_names.get(i).map_or("", String::as_str),
+            ColliderTag::Obstacle(i) => self.obstacle_names.get(i).map_or("", String::as_str),
+            ColliderTag::Robot(_) => "",
+        }
     }
 
     /// Simulated time since the world was made, s.
