@@ -147,10 +147,11 @@ fn sliding_box(environment: &SimEnvironment, options: &SimOptions) -> (f64, f64)
     ((v1 - v2) / 0.3, -f.x / f.z)
 }
 
-/// rapier's per-point Coulomb friction (the model of every multibody contact, and the one
-/// whose impulses we read) delivers less kinetic friction than μ N on a sliding box: its capped
-/// 2×2 tangent solve tilts each point's friction off the slip direction and the tilts cancel
-/// between points. Measured here: 0.936 μ g for this 0.2 m cube (0.944 for a foot-sized slab,
+/// rapier's per-point Coulomb friction for rigid bodies (its SIMD contact constraints, the ones
+/// whose impulses we can read point by point) delivers less kinetic friction than μ N on a
+/// sliding box: its capped 2×2 tangent solve tilts each point's friction off the slip direction
+/// and the tilts cancel between points. (The robot's links are a multibody, whose generic
+/// contact constraints give exactly μ g: `a_sliding_multibody_link_feels_the_surface_friction`.) Measured here: 0.936 μ g for this 0.2 m cube (0.944 for a foot-sized slab,
 /// 0.86 for a 0.2 × 0.2 × 0.02 m plate), the same factor for every μ and solver setting we
 /// tried; rapier's manifold-level `Simplified` model gives μ g to 1e-4 but no per-point
 /// impulses. So the test checks what the simulation promises: friction proportional to the
@@ -589,4 +590,139 @@ fn a_robot_pushed_over_falls_and_says_so() {
     let fall = sim.ground_truth().fall.clone();
     println!("pushed over: fall {fall:?} at cycle {fell_at:?}");
     assert!(fell_at.is_some(), "no fall detected in 3 s");
+}
+
+#[test]
+fn joint_frames_and_mimic_fingers_match_the_model_in_any_posture() {
+    // Weightless robot, every joint commanded to a seeded random angle within its limits: after
+    // 1 s every rapier link pose equals our FK of the measured configuration (the joint axes,
+    // placements and the mimic distal fingers at 0.8 × their master).
+    let robot = hrp4();
+    let model = &robot.model;
+    let mut rng = planner::stance::SplitMix64::new(11);
+    let mut q = robot.description.half_sitting(model);
+    set_base_pose(model, &mut q, &Isometry3::translation(0.0, 0.0, 1.0));
+    let weightless = SimEnvironment {
+        gravity_world_mps2: Vector3::zeros(),
+        ..empty_environment()
+    };
+    let mut sim = SimRobot::new(&robot, &weightless, &q, SimOptions::default()).expect("robot");
+    let targets = JointTargets {
+        positions_rad: model
+            .actuated_joints()
+            .map(|j| {
+                let (lo, hi) = (j.limits.lower.max(-2.0), j.limits.upper.min(2.0));
+                lo + 0.2 * (hi - lo) + 0.6 * (hi - lo) * rng.range(0.0, 1.0)
+            })
+            .collect(),
+    };
+    for _ in 0..200 {
+        sim.write_targets(&targets).expect("step");
+    }
+    let s = sim.read_sensors().expect("sensors").clone();
+    let mut worst_tracking: f64 = 0.0;
+    for (q, t) in s.joint_positions_rad.iter().zip(&targets.positions_rad) {
+        worst_tracking = worst_tracking.max((q - t).abs());
+    }
+    let worst_speed = s
+        .joint_velocities_radps
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let truth = sim.ground_truth();
+    let mut data = RobotData::new(model);
+    forward_kinematics(model, &mut data, &truth.q);
+    let world = sim.world();
+    let mut worst_pose: f64 = 0.0;
+    for (b, &h) in sim.body_handles().iter().enumerate() {
+        let p = super::convert::from_pose(world.physics.bodies[h].position());
+        let ours = data.pose_world_body[b];
+        worst_pose = worst_pose
+            .max((p.translation.vector - ours.translation.vector).norm())
+            .max(p.rotation.angle_to(&ours.rotation));
+    }
+    println!(
+        "random posture: tracking {worst_tracking:.2e} rad, joint speed {worst_speed:.2e} rad/s, \
+         link poses vs FK {worst_pose:.2e}"
+    );
+    assert!(worst_tracking < 1e-3, "{worst_tracking}");
+    assert!(worst_speed < 1e-2, "{worst_speed}");
+    assert!(worst_pose < 1e-3, "{worst_pose}");
+}
+
+#[test]
+fn a_sliding_multibody_link_feels_the_surface_friction() {
+    // The robot's contacts go through rapier's multibody (generic) contact constraints, not
+    // the rigid-body SIMD ones of the box tests: a two-link multibody (a 0.24 × 0.13 × 0.04 m
+    // sole with a motor-held block on top, the shape of a foot) launched on the floor
+    // decelerates at exactly μ g (measured 1.0004 μ g): the robot feels the surface's μ.
+    use rapier3d::dynamics::{GenericJointBuilder, JointAxesMask, JointAxis, MotorModel};
+    for mu in [0.25, 0.5] {
+        let mut world = SimWorld::new(&SimEnvironment::flat_floor(mu, 5.0), &SimOptions::default())
+            .expect("world");
+        world.track_bodies(2);
+        let physics = &mut world.physics;
+        let mut link = |z: f32, h: [f32; 3], tag: usize| {
+            let body = physics.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .translation(Vector::new(0.0, 0.0, z))
+                    .linvel(Vector::new(1.5, 0.0, 0.0))
+                    .can_sleep(false),
+            );
+            physics.colliders.insert_with_parent(
+                ColliderBuilder::cuboid(h[0], h[1], h[2])
+                    .density(1000.0)
+                    .friction(1.0)
+                    .friction_combine_rule(CoefficientCombineRule::Multiply)
+                    .user_data(ColliderTag::Robot(tag).encode()),
+                body,
+                &mut physics.bodies,
+            );
+            body
+        };
+        let sole = link(0.0201, [0.12, 0.065, 0.02], 0);
+        let block = link(0.09, [0.03, 0.03, 0.03], 1);
+        let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            .local_anchor1(Vector::new(0.0, 0.0, 0.07))
+            .local_anchor2(Vector::ZERO)
+            .motor_model(JointAxis::AngX, MotorModel::ForceBased)
+            .motor_position(JointAxis::AngX, 0.0, 100.0, 5.0)
+            .build();
+        physics
+            .multibody_joints
+            .insert(sole, block, joint, true)
+            .expect("multibody");
+        // A multibody starts from its own generalized velocities (free root first: the root's
+        // centre-of-mass velocity, world axes), not from the bodies' velocities.
+        let link = *physics
+            .multibody_joints
+            .rigid_body_link(sole)
+            .expect("link");
+        let mb = physics
+            .multibody_joints
+            .get_multibody_mut(link.multibody)
+            .expect("multibody");
+        mb.forward_kinematics(&physics.bodies, true);
+        mb.generalized_velocity_mut()[0] = 1.5;
+        let mut out = [ContactImpulse::default(); 2];
+        for _ in 0..50 {
+            world.step();
+        }
+        world.take_contact_impulses(&mut out);
+        let v1 = world.physics.bodies[sole].linvel().x as f64;
+        for _ in 0..100 {
+            world.step();
+        }
+        let v2 = world.physics.bodies[sole].linvel().x as f64;
+        let duration = world.take_contact_impulses(&mut out);
+        assert!(v2 > 0.05, "stopped: {v2}");
+        let factor = (v1 - v2) / 0.1 / (mu * G);
+        let (f, _) = out[0].mean_wrench_at(&Vector3::zeros(), duration);
+        let ratio = -f.x / f.z;
+        println!(
+            "multibody sole, μ = {mu}: deceleration / μ g = {factor:.4}, impulses' |f_t|/f_n = {ratio:.4}"
+        );
+        assert!((factor - 1.0).abs() < 0.01, "{factor}");
+        // The friction read from the generic constraints' impulses is μ too (the F/T path).
+        assert!((ratio - mu).abs() < 0.01 * mu, "{ratio}");
+    }
 }
