@@ -41,7 +41,8 @@ pub struct SurfaceContactTruth {
     pub force_local_n: Vector3<f64>,
     /// The same moment in the surface frame, N·m.
     pub torque_local_nm: Vector3<f64>,
-    /// Environment elements (surface or obstacle names) it touched during the period.
+    /// Environment elements it touched during the period: surface names, or `obstacle:NAME`
+    /// where it touched an obstacle off every surface patch.
     pub touching: Vec<String>,
 }
 

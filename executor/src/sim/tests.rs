@@ -726,3 +726,55 @@ fn a_sliding_multibody_link_feels_the_surface_friction() {
         assert!((ratio - mu).abs() < 0.01 * mu, "{ratio}");
     }
 }
+
+#[test]
+fn the_robot_stands_on_the_paper_scenario_floor_surface() {
+    // The floor surface lies on the floor block's top face: the feet must touch the surface
+    // alone (μ 0.5), never the block, and carry the weight. The robot stands 0.35 m behind the
+    // scenario's start: there the left foot's outer edge (y up to 0.155 m) overlaps the slope
+    // block (its lower edge reaches y = 0.104 m at z = 0.066 m), which the simulator reports.
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../environments/scenarios/paper-experiment.scenario.json");
+    let scenario = match planner::scenario::load_scenario_file(&path) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    };
+    let robot = hrp4();
+    let mut q0 = half_sitting_on_floor(&robot);
+    let env = SimEnvironment::from_scenario(&scenario);
+    {
+        let mut at_start = SimRobot::new(&robot, &env, &q0, SimOptions::default()).expect("robot");
+        let targets = JointTargets {
+            positions_rad: robot.model.actuated_joints().map(|j| q0[j.idx_q]).collect(),
+        };
+        at_start.write_targets(&targets).expect("step");
+        let left = at_start.ground_truth().contact("LeftFoot").expect("foot");
+        assert!(
+            left.touching.iter().any(|t| t == "slope"),
+            "{:?}",
+            left.touching
+        );
+    }
+    q0[0] -= 0.35;
+    let mut sim = SimRobot::new(&robot, &env, &q0, SimOptions::default()).expect("robot");
+    let targets = JointTargets {
+        positions_rad: robot.model.actuated_joints().map(|j| q0[j.idx_q]).collect(),
+    };
+    let weight = robot.model.total_mass_kg() * G;
+    for cycle in 0..200 {
+        sim.write_targets(&targets).expect("step");
+        let truth = sim.ground_truth();
+        assert!(truth.fall.is_none(), "{:?}", truth.fall);
+        if cycle < 100 {
+            continue;
+        }
+        let mut fz = 0.0;
+        for foot in ["RightFoot", "LeftFoot"] {
+            let c = truth.contact(foot).expect("foot");
+            assert_eq!(c.touching, vec!["floor".to_owned()], "{foot}");
+            fz += c.force_world_n.z;
+        }
+        assert!((fz - weight).abs() < 0.02 * weight, "{fz} vs {weight}");
+    }
+    assert_eq!(sim.ground_truth().friction("slope"), Some(0.25));
+}

@@ -142,7 +142,8 @@ impl SimWorld {
             .zip(self.surface_friction.iter().copied())
     }
 
-    /// The name of an environment element (surface or obstacle); a robot body's tag gives "".
+    /// The name of an environment element: a surface's name, or `obstacle:NAME` (a surface and
+    /// the obstacle under it often share a name); a robot body's tag gives "".
     pub fn element_name(&self, tag: ColliderTag) -> &str {
         match tag {
             ColliderTag::Surface(i) => self.surface_names.get(i).map_or("", String::as_str),
