@@ -24,7 +24,12 @@
 //! - torque clamped to the URDF effort limit (`motor_max_force`).
 //!
 //! rapier solves the PD law implicitly (`combine_coefficients`), so the stiff light finger joints
-//! stay stable at 1 ms. Self-collisions are off (the planner keeps postures collision-free).
+//! stay stable at 1 ms. Targets are clamped into the joint limits.
+//!
+//! Self-collisions are off (the planner keeps postures collision-free): the robot's colliders
+//! are in a collision group that meets only the environment's. With rapier's multibody
+//! self-contact flag alone, the overlapping shapes of neighbouring links still made contacts,
+//! and the standing robot's feet carried ±80 N of internal lateral squeeze.
 
 use nalgebra::{DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use planner::robot::configuration::{base_pose, set_base_pose};
