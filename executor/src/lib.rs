@@ -10,4 +10,5 @@ pub use planner::balance;
 
 pub mod backend;
 pub mod log;
+pub mod sim;
 pub mod udp;
