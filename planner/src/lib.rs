@@ -14,5 +14,6 @@ pub mod qp;
 pub mod robot;
 pub mod scenario;
 pub mod stance;
+pub mod timing;
 
 pub use error::{Error, InvalidValue};

@@ -1,0 +1,99 @@
+//! A limb's swing between two placements: lift off along the start surface's normal, a smooth
+//! transfer, and a straight approach along the target surface's normal.
+//!
+//! Choice of curve: the lift and the approach are straight segments along the normals, and the
+//! transfer between them is a [`TransferCurve`] (quintic Hermite, zero second derivative at both
+//! ends). The joints are therefore curvature-continuous (κ = 0 on both sides), so the Cartesian
+//! acceleration `s̈·p′ + ṡ²·p″` stays continuous and the jerk finite while the patch moves
+//! through them. Lines joined by circular arcs would make κ jump at every joint and the
+//! Cartesian jerk unbounded at speed.
+//!
+//! Placements are patch poses whose `z` axis is the surface normal, pointing out of the surface
+//! (the side the limb comes from). The orientation is the start's during the lift, slerped
+//! during the transfer, and the target's during the approach (the patch arrives parallel to
+//! the surface).
+
+use nalgebra::{Isometry3, Vector3};
+
+use super::composite::{CompositePath, PathSegment};
+use super::error::{finite_pose, positive, TimingError};
+use super::line::LinePath;
+use super::transfer::TransferCurve;
+
+/// The swing from `from_world_surface` to `to_world_surface` (patch poses on their surfaces,
+/// `z` = outward normal): lift by `clearance_m` along the start normal, transfer, then approach
+/// the target along its normal over the last `approach_distance_m`. The approach is the path's
+/// final approach part ([`super::ArcLengthPath::approach_length_m`]).
+pub fn swing(
+    from_world_surface: &Isometry3<f64>,
+    to_world_surface: &Isometry3<f64>,
+    clearance_m: f64,
+    approach_distance_m: f64,
+) -> Result<CompositePath, TimingError> {
+    finite_pose("swing start placement", from_world_surface)?;
+    finite_pose("swing target placement", to_world_surface)?;
+    positive("swing clearance_m", clearance_m)?;
+    positive("swing approach_distance_m", approach_distance_m)?;
+    let normal_from = from_world_surface.rotation * Vector3::z();
+    let normal_to = to_world_surface.rotation * Vector3::z();
+    let lift = LinePath::along(from_world_surface, &normal_from, clearance_m)?;
+    let lifted = Isometry3::from_parts(
+        (from_world_surface.translation.vector + normal_from * clearance_m).into(),
+        from_world_surface.rotation,
+    );
+    let approach_start = Isometry3::from_parts(
+        (to_world_surface.translation.vector + normal_to * approach_distance_m).into(),
+        to_world_surface.rotation,
+    );
+    let transfer = TransferCurve::new(&lifted, &normal_from, &approach_start, &-normal_to)?;
+    let approach = LinePath::new(&approach_start, to_world_surface)?;
+    Ok(CompositePath::new(vec![
+        PathSegment::Line(lift),
+        PathSegment::Transfer(transfer),
+        PathSegment::Line(approach),
+    ])?
+    .with_final_approach())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::timing::ArcLengthPath;
+    use nalgebra::{Translation3, UnitQuaternion};
+
+    #[test]
+    fn a_swing_lifts_transfers_and_approaches_along_the_normals() {
+        let from = Isometry3::from_parts(Translation3::new(0.0, 0.09, 0.0), UnitQuaternion::identity());
+        let to = Isometry3::from_parts(
+            Translation3::new(0.017, 0.25, 0.10),
+            UnitQuaternion::from_euler_angles(0.226, 0.0, 0.0),
+        );
+        let path = swing(&from, &to, 0.05, 0.03).unwrap();
+        let l = path.length_m();
+        assert!((path.approach_length_m() - 0.03).abs() < 1e-15);
+        assert!((path.pose_at(0.0).translation.vector - from.translation.vector).norm() < 1e-15);
+        assert!((path.pose_at(l).translation.vector - to.translation.vector).norm() < 1e-12);
+        assert!(path.orientation_at(l).angle_to(&to.rotation) < 1e-12);
+        assert!(path.orientation_at(0.04).angle_to(&from.rotation) < 1e-12);
+        let n_to = to.rotation * Vector3::z();
+        assert!((path.point_at(l - 0.01).tangent_world + n_to).norm() < 1e-12);
+        // Curvature continuous across both joints: zero on the lines, O(distance) on the curve
+        // (its peak is of order 10/m).
+        let peak = path.curvature_bounds(0.0, l).max_curvature_per_m;
+        assert!(peak > 1.0, "{peak}");
+        for s in [0.05 - 1e-9, 0.05 + 1e-9, l - 0.03 - 1e-9, l - 0.03 + 1e-9] {
+            let kappa = path.point_at(s).curvature_world_per_m.norm();
+            assert!(kappa < 1e-4, "s = {s}: κ = {kappa}");
+        }
+    }
+
+    #[test]
+    fn bad_swing_parameters_are_errors() {
+        let a = Isometry3::identity();
+        let b = Isometry3::translation(0.2, 0.0, 0.0);
+        let e = swing(&a, &b, 0.0, 0.02).unwrap_err();
+        assert!(e.to_string().contains("clearance_m"), "{e}");
+        let e = swing(&a, &b, 0.05, f64::INFINITY).unwrap_err();
+        assert!(e.to_string().contains("approach_distance_m"), "{e}");
+    }
+}
