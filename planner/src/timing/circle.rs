@@ -84,7 +84,9 @@ impl CirclePath {
         // The patch seen from the centre is at −centre_local.
         let start_angle_rad = (-centre_local.y).atan2(-centre_local.x);
         let mut centre_world = *patch_world;
-        centre_world.translation.vector = patch_world.transform_point(&Point3::from(centre_local)).coords;
+        centre_world.translation.vector = patch_world
+            .transform_point(&Point3::from(centre_local))
+            .coords;
         Self::new(&centre_world, radius_m, start_angle_rad, turns, rotation)
     }
 
@@ -180,7 +182,10 @@ mod tests {
     fn counter_clockwise_turns_positively_about_the_normal() {
         let frame = tilted();
         let normal = frame.rotation * Vector3::z();
-        for (rotation, sign) in [(Rotation::CounterClockwise, 1.0), (Rotation::Clockwise, -1.0)] {
+        for (rotation, sign) in [
+            (Rotation::CounterClockwise, 1.0),
+            (Rotation::Clockwise, -1.0),
+        ] {
             let c = CirclePath::new(&frame, 0.08, 0.0, 1.0, rotation).unwrap();
             let centre = frame.translation.vector;
             let r0 = c.point_at(0.0).position_world_m - centre;

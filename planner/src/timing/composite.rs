@@ -67,7 +67,10 @@ impl CompositePath {
             if gap > JOINT_TOLERANCE_M {
                 return Err(TimingError::Degenerate {
                     what: "composite path",
-                    problem: format!("segment {} starts {gap:.3e} m away from the end of segment {k}", k + 1),
+                    problem: format!(
+                        "segment {} starts {gap:.3e} m away from the end of segment {k}",
+                        k + 1
+                    ),
                 });
             }
         }
@@ -158,7 +161,9 @@ mod tests {
             .with_final_approach();
         assert!((path.length_m() - 0.3).abs() < 1e-15);
         assert!((path.approach_length_m() - 0.2).abs() < 1e-15);
-        assert!((path.point_at(0.05).position_world_m - Vector3::new(0.05, 0.0, 0.0)).norm() < 1e-15);
+        assert!(
+            (path.point_at(0.05).position_world_m - Vector3::new(0.05, 0.0, 0.0)).norm() < 1e-15
+        );
         assert!((path.point_at(0.2).position_world_m - Vector3::new(0.1, 0.1, 0.0)).norm() < 1e-15);
         assert_eq!(path.point_at(0.2).tangent_world, Vector3::y());
     }

@@ -9,17 +9,19 @@
 //!   (on a circle `|p‴| = 1/R²`).
 //!
 //! Ruckig bounds `|ṡ| ≤ v_s`, `|s̈| ≤ a_s`, `|s⃛| ≤ j_s`. Given the Cartesian limits `V, A, J` and
-//! the bounds κ, τ = max|p‴| of the stretch being timed, we take
+//! the bounds κ, τ = max|p‴| of the stretch being timed, any `(v_s, a_s, j_s)` with
 //!
-//! 1. `v_s = min(V, cap, √(A/(2κ)), v_J)`: the centripetal part `v_s²κ` uses at most half of
-//!    `A`, and `v_J` solves `3·v·A·κ + v³·τ = J/2` (the curvature's share of the jerk at most
-//!    half of `J`); `cap` is an approach speed;
-//! 2. `a_s = √(A² − v_s⁴κ²)` (≥ √3/2·A), so that `|a| ≤ A`;
-//! 3. `j_s = J − 3·v_s·a_s·κ − v_s³·τ` (≥ J/2), so that `|j| ≤ J`.
+//! * `v_s ≤ min(V, cap)` (`cap`: an approach speed),
+//! * `a_s² + v_s⁴·κ² ≤ A²` (so `|a| ≤ A`),
+//! * `j_s + 3·v_s·a_s·κ + v_s³·τ ≤ J` (so `|j| ≤ J`)
 //!
-//! On a straight stretch (κ = τ = 0) these are the Cartesian limits themselves. The halves are a
-//! choice: they keep the reduction bounded (at most 1/2 on jerk, 13 % on acceleration) while
-//! leaving most of the speed on the curves of a wiping circle or a swing.
+//! keeps the Cartesian motion within the limits. On a straight stretch (κ = τ = 0) these are
+//! the Cartesian limits themselves. On a curve they trade against each other (a high path
+//! acceleration on a curve costs jerk through `3·ṡ·s̈·κ`), so [`arc_length_limit_candidates`]
+//! gives a small deterministic grid: the path acceleration `a_s` a share of `A`, the path jerk
+//! `j_s` a share of `J`, and `v_s` the largest speed that satisfies both inequalities (found by
+//! bisection: both left-hand sides grow with `v_s`). The timing keeps the candidate whose
+//! time-optimal profile is the shortest.
 
 use super::error::{positive, TimingError};
 use super::path::CurvatureBounds;
@@ -41,14 +43,22 @@ pub fn check_motion_limits(limits: &MotionLimits) -> Result<(), TimingError> {
     Ok(())
 }
 
-/// The arc-length limits that keep the Cartesian motion within `limits` on a stretch with the
-/// curvature `bounds`, with the speed also capped by `speed_cap_mps` (use `f64::INFINITY` for
-/// none). `limits` must have passed [`check_motion_limits`].
+/// Shares of `A` tried for the path acceleration `a_s` on a curve.
+pub const ACCELERATION_SHARES: [f64; 10] = [0.95, 0.8, 0.6, 0.45, 0.3, 0.2, 0.14, 0.1, 0.07, 0.05];
+/// Shares of `J` tried for the path jerk `j_s` on a curve (the rest is left to the curvature).
+pub const JERK_SHARES: [f64; 3] = [0.5, 0.3, 0.15];
+
+/// The arc-length limits with `a_s = acceleration_share·A`, `j_s = jerk_share·J` and the largest
+/// `v_s` that keeps the Cartesian motion within `limits` on a stretch with the curvature
+/// `bounds`, the speed also capped by `speed_cap_mps` (`f64::INFINITY` for none). `None` when no
+/// positive speed fits. `limits` must have passed [`check_motion_limits`]; shares in (0, 1].
 pub fn arc_length_limits(
     limits: &MotionLimits,
     bounds: &CurvatureBounds,
     speed_cap_mps: f64,
-) -> ArcLengthLimits {
+    acceleration_share: f64,
+    jerk_share: f64,
+) -> Option<ArcLengthLimits> {
     let (v_max, a_max, j_max) = (
         limits.max_velocity_mps,
         limits.max_acceleration_mps2,
@@ -56,17 +66,21 @@ pub fn arc_length_limits(
     );
     let kappa = bounds.max_curvature_per_m;
     let tau = bounds.max_third_derivative_per_m2;
+    let a = acceleration_share * a_max;
+    let j = jerk_share * j_max;
     let mut v = v_max.min(speed_cap_mps);
     if kappa > 0.0 {
-        v = v.min((0.5 * a_max / kappa).sqrt());
+        // a_s² + v⁴κ² ≤ A².
+        v = v.min(((a_max * a_max - a * a).max(0.0).sqrt() / kappa).sqrt());
     }
-    let curvature_jerk = |v: f64| 3.0 * v * a_max * kappa + v.powi(3) * tau;
-    if curvature_jerk(v) > 0.5 * j_max {
-        // Monotone in v: bisection (deterministic, 60 halvings of [0, v]).
+    // j_s + 3·v·a_s·κ + v³·τ ≤ J: monotone in v, bisection (60 halvings of [0, v]).
+    let jerk_left = j_max - j;
+    let curvature_jerk = |v: f64| 3.0 * v * a * kappa + v.powi(3) * tau;
+    if curvature_jerk(v) > jerk_left {
         let (mut lo, mut hi) = (0.0, v);
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
-            if curvature_jerk(mid) > 0.5 * j_max {
+            if curvature_jerk(mid) > jerk_left {
                 hi = mid;
             } else {
                 lo = mid;
@@ -74,13 +88,33 @@ pub fn arc_length_limits(
         }
         v = lo;
     }
-    let a = (a_max * a_max - v.powi(4) * kappa * kappa).max(0.0).sqrt();
-    let j = j_max - 3.0 * v * a * kappa - v.powi(3) * tau;
-    ArcLengthLimits {
+    (v > 0.0 && a > 0.0 && j > 0.0).then_some(ArcLengthLimits {
         velocity_mps: v,
         acceleration_mps2: a,
         jerk_mps3: j,
-    }
+    })
+}
+
+/// The candidate arc-length limits of a stretch (see the module docs): the Cartesian limits
+/// themselves on a straight stretch, else the grid of [`ACCELERATION_SHARES`] ×
+/// [`JERK_SHARES`].
+pub fn arc_length_limit_candidates(
+    limits: &MotionLimits,
+    bounds: &CurvatureBounds,
+    speed_cap_mps: f64,
+) -> impl Iterator<Item = ArcLengthLimits> {
+    let limits = *limits;
+    let straight = bounds.max_curvature_per_m <= 0.0 && bounds.max_third_derivative_per_m2 <= 0.0;
+    let bounds = *bounds;
+    let grid = (!straight).then(|| {
+        ACCELERATION_SHARES.iter().flat_map(move |&a| {
+            JERK_SHARES
+                .iter()
+                .filter_map(move |&j| arc_length_limits(&limits, &bounds, speed_cap_mps, a, j))
+        })
+    });
+    let line = straight.then(|| arc_length_limits(&limits, &bounds, speed_cap_mps, 1.0, 1.0));
+    line.flatten().into_iter().chain(grid.into_iter().flatten())
 }
 
 #[cfg(test)]
@@ -95,10 +129,18 @@ mod tests {
 
     #[test]
     fn straight_stretches_keep_the_cartesian_limits() {
-        let l = arc_length_limits(&LIMITS, &CurvatureBounds::STRAIGHT, f64::INFINITY);
-        assert_eq!((l.velocity_mps, l.acceleration_mps2, l.jerk_mps3), (0.1, 0.2, 1.0));
-        let capped = arc_length_limits(&LIMITS, &CurvatureBounds::STRAIGHT, 0.03);
-        assert_eq!(capped.velocity_mps, 0.03);
+        let all: Vec<_> =
+            arc_length_limit_candidates(&LIMITS, &CurvatureBounds::STRAIGHT, f64::INFINITY)
+                .collect();
+        assert_eq!(all.len(), 1);
+        let l = all[0];
+        assert_eq!(
+            (l.velocity_mps, l.acceleration_mps2, l.jerk_mps3),
+            (0.1, 0.2, 1.0)
+        );
+        let capped: Vec<_> =
+            arc_length_limit_candidates(&LIMITS, &CurvatureBounds::STRAIGHT, 0.03).collect();
+        assert_eq!(capped[0].velocity_mps, 0.03);
     }
 
     #[test]
@@ -108,19 +150,38 @@ mod tests {
                 max_curvature_per_m: 1.0 / radius,
                 max_third_derivative_per_m2: 1.0 / (radius * radius),
             };
-            let l = arc_length_limits(&LIMITS, &bounds, f64::INFINITY);
-            let (v, a, j) = (l.velocity_mps, l.acceleration_mps2, l.jerk_mps3);
-            assert!(v > 0.0 && a > 0.0 && j >= 0.5 - 1e-12, "R = {radius}: {l:?}");
-            // Exact Cartesian magnitudes on a circle at the worst corner (ṡ, s̈, s⃛) = (v, a, ±j):
-            // a = s̈ t + ṡ²/R n; j = (s⃛ − ṡ³/R²) t + 3 ṡ s̈ / R n.
-            let acc = (a * a + (v * v / radius).powi(2)).sqrt();
-            assert!(acc <= 0.2 * (1.0 + 1e-12), "R = {radius}: |a| = {acc}");
-            for js in [j, -j] {
-                let jerk = ((js - v.powi(3) / radius.powi(2)).powi(2)
-                    + (3.0 * v * a / radius).powi(2))
-                .sqrt();
-                assert!(jerk <= 1.0 * (1.0 + 1e-12), "R = {radius}: |j| = {jerk}");
+            let candidates: Vec<_> =
+                arc_length_limit_candidates(&LIMITS, &bounds, f64::INFINITY).collect();
+            assert_eq!(
+                candidates.len(),
+                ACCELERATION_SHARES.len() * JERK_SHARES.len()
+            );
+            let mut tight = 0;
+            for l in candidates {
+                let (v, a, j) = (l.velocity_mps, l.acceleration_mps2, l.jerk_mps3);
+                assert!(v > 0.0 && a > 0.0 && j > 0.0, "R = {radius}: {l:?}");
+                // Exact Cartesian magnitudes on a circle at the worst corner (ṡ, s̈, s⃛) =
+                // (v, a, ±j): a = s̈ t + ṡ²/R n; j = (s⃛ − ṡ³/R²) t + 3 ṡ s̈ / R n.
+                let acc = (a * a + (v * v / radius).powi(2)).sqrt();
+                assert!(acc <= 0.2 * (1.0 + 1e-12), "R = {radius}: |a| = {acc}");
+                for js in [j, -j] {
+                    let jerk = ((js - v.powi(3) / radius.powi(2)).powi(2)
+                        + (3.0 * v * a / radius).powi(2))
+                    .sqrt();
+                    assert!(jerk <= 1.0 * (1.0 + 1e-12), "R = {radius}: |j| = {jerk}");
+                }
+                // The speed is the largest the bounds allow: one of them is tight (or v = V).
+                let acc_bound = a * a + v.powi(4) / radius.powi(2) - 0.04;
+                let jerk_bound = j + 3.0 * v * a / radius + v.powi(3) / radius.powi(2) - 1.0;
+                if acc_bound.abs() < 1e-9 || jerk_bound.abs() < 1e-9 || v == 0.1 {
+                    tight += 1;
+                }
             }
+            assert_eq!(
+                tight,
+                ACCELERATION_SHARES.len() * JERK_SHARES.len(),
+                "R = {radius}"
+            );
         }
     }
 

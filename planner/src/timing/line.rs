@@ -19,7 +19,10 @@ pub struct LinePath {
 impl LinePath {
     /// The segment between two poses (world). A zero-length segment is allowed here; timing it
     /// is an error ([`TimingError::ZeroLengthPath`]).
-    pub fn new(start_world: &Isometry3<f64>, end_world: &Isometry3<f64>) -> Result<Self, TimingError> {
+    pub fn new(
+        start_world: &Isometry3<f64>,
+        end_world: &Isometry3<f64>,
+    ) -> Result<Self, TimingError> {
         finite_pose("line start pose", start_world)?;
         finite_pose("line end pose", end_world)?;
         let start = start_world.translation.vector;
@@ -112,11 +115,15 @@ mod tests {
         assert!(line.orientation_at(0.5).angle_to(&b.rotation) < 1e-12);
         // Finite difference of the position is the tangent.
         let h = 1e-6;
-        let fd = (line.point_at(0.2 + h).position_world_m - line.point_at(0.2 - h).position_world_m)
+        let fd = (line.point_at(0.2 + h).position_world_m
+            - line.point_at(0.2 - h).position_world_m)
             / (2.0 * h);
         assert!((fd - line.point_at(0.2).tangent_world).norm() < 1e-9);
         // Clamped beyond the ends.
-        assert_eq!(line.point_at(2.0).position_world_m, line.point_at(0.5).position_world_m);
+        assert_eq!(
+            line.point_at(2.0).position_world_m,
+            line.point_at(0.5).position_world_m
+        );
     }
 
     #[test]

@@ -8,6 +8,10 @@
 //! through them. Lines joined by circular arcs would make κ jump at every joint and the
 //! Cartesian jerk unbounded at speed.
 //!
+//! [`reach`] is the variant from a free pose (a hand in the air): a straight line to the
+//! approach start, then the same approach. The travel ends at rest where the approach begins
+//! (see [`super::time_path`]), so the corner there costs no jerk.
+//!
 //! Placements are patch poses whose `z` axis is the surface normal, pointing out of the surface
 //! (the side the limb comes from). The orientation is the start's during the lift, slerped
 //! during the transfer, and the target's during the approach (the patch arrives parallel to
@@ -18,6 +22,7 @@ use nalgebra::{Isometry3, Vector3};
 use super::composite::{CompositePath, PathSegment};
 use super::error::{finite_pose, positive, TimingError};
 use super::line::LinePath;
+use super::path::ArcLengthPath;
 use super::transfer::TransferCurve;
 
 /// The swing from `from_world_surface` to `to_world_surface` (patch poses on their surfaces,
@@ -55,15 +60,46 @@ pub fn swing(
     .with_final_approach())
 }
 
+/// A limb's motion from a free pose `from_world` (not on a surface: no lift-off) to the
+/// placement `to_world_surface`: a straight line to the point `approach_distance_m` above the
+/// target along its normal (orientation slerped), then the approach along the normal (the final
+/// approach part, target orientation).
+pub fn reach(
+    from_world: &Isometry3<f64>,
+    to_world_surface: &Isometry3<f64>,
+    approach_distance_m: f64,
+) -> Result<CompositePath, TimingError> {
+    finite_pose("reach start pose", from_world)?;
+    finite_pose("reach target placement", to_world_surface)?;
+    positive("reach approach_distance_m", approach_distance_m)?;
+    let normal_to = to_world_surface.rotation * Vector3::z();
+    let approach_start = Isometry3::from_parts(
+        (to_world_surface.translation.vector + normal_to * approach_distance_m).into(),
+        to_world_surface.rotation,
+    );
+    let mut segments = Vec::with_capacity(2);
+    let travel = LinePath::new(from_world, &approach_start)?;
+    if travel.length_m() > 0.0 {
+        segments.push(PathSegment::Line(travel));
+    }
+    segments.push(PathSegment::Line(LinePath::new(
+        &approach_start,
+        to_world_surface,
+    )?));
+    Ok(CompositePath::new(segments)?.with_final_approach())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::timing::ArcLengthPath;
     use nalgebra::{Translation3, UnitQuaternion};
 
     #[test]
     fn a_swing_lifts_transfers_and_approaches_along_the_normals() {
-        let from = Isometry3::from_parts(Translation3::new(0.0, 0.09, 0.0), UnitQuaternion::identity());
+        let from = Isometry3::from_parts(
+            Translation3::new(0.0, 0.09, 0.0),
+            UnitQuaternion::identity(),
+        );
         let to = Isometry3::from_parts(
             Translation3::new(0.017, 0.25, 0.10),
             UnitQuaternion::from_euler_angles(0.226, 0.0, 0.0),
@@ -85,6 +121,34 @@ mod tests {
             let kappa = path.point_at(s).curvature_world_per_m.norm();
             assert!(kappa < 1e-4, "s = {s}: κ = {kappa}");
         }
+    }
+
+    #[test]
+    fn a_reach_goes_straight_to_the_approach_start_then_along_the_normal() {
+        let from = Isometry3::translation(0.2, -0.3, 1.0);
+        let to = Isometry3::from_parts(
+            Translation3::new(0.3, -0.35, 0.95),
+            UnitQuaternion::from_euler_angles(0.0, -0.873, -0.4),
+        );
+        let path = reach(&from, &to, 0.03).unwrap();
+        let n_to = to.rotation * Vector3::z();
+        let a = to.translation.vector + n_to * 0.03;
+        let l = path.length_m();
+        assert!((l - (a - from.translation.vector).norm() - 0.03).abs() < 1e-12);
+        assert!((path.point_at(l - 0.03).position_world_m - a).norm() < 1e-12);
+        assert!((path.point_at(l - 0.01).tangent_world + n_to).norm() < 1e-12);
+        assert!(path.orientation_at(l - 0.03).angle_to(&to.rotation) < 1e-12);
+        assert_eq!(path.approach_length_m(), path.segments()[1].length_m());
+    }
+
+    #[test]
+    fn a_target_back_along_the_lift_direction_is_a_clear_error() {
+        // Start right above the target: lifting and coming back down needs a cusp.
+        let to = Isometry3::identity();
+        let from = Isometry3::translation(0.0, 0.0, 0.1);
+        let e = swing(&from, &to, 0.02, 0.03).unwrap_err();
+        assert!(e.to_string().contains("cusp"), "{e}");
+        assert!(reach(&from, &to, 0.03).is_ok());
     }
 
     #[test]

@@ -22,10 +22,12 @@
 //! validate`. (On a grid with a shorter last step the jerk difference is not such an average.)
 
 use nalgebra::{Isometry3, Translation3, Vector3};
-use rsruckig::prelude::{InputParameter, Ruckig, RuckigResult, ThrowErrorHandler, Trajectory as RuckigTrajectory};
+use rsruckig::prelude::{
+    InputParameter, Ruckig, RuckigResult, ThrowErrorHandler, Trajectory as RuckigTrajectory,
+};
 
 use super::error::{finite, positive, TimingError};
-use super::limits::{arc_length_limits, check_motion_limits, ArcLengthLimits};
+use super::limits::{arc_length_limit_candidates, check_motion_limits, ArcLengthLimits};
 use super::path::ArcLengthPath;
 use crate::plan::{MotionLimits, Trajectory, Waypoint};
 
@@ -134,22 +136,35 @@ pub fn time_path<P: ArcLengthPath + Clone>(
     let mut last_violation = None;
     for attempt in 0..=MAX_SLOWDOWNS {
         let scale = SLOWDOWN.powi(attempt as i32);
-        let stretch_limits: Vec<ArcLengthLimits> = stretches
-            .iter()
-            .map(|&(from, to, cap, _)| {
-                let l = arc_length_limits(limits, &path.curvature_bounds(from, to), cap);
-                ArcLengthLimits {
+        // Per stretch, the candidate limits whose time-optimal profile is the shortest.
+        let mut stretch_limits = Vec::with_capacity(stretches.len());
+        let mut trajectories = Vec::with_capacity(stretches.len());
+        for &(from, to, cap, part) in &stretches {
+            let bounds = path.curvature_bounds(from, to);
+            let mut best: Option<(ArcLengthLimits, RuckigTrajectory<1>)> = None;
+            for l in arc_length_limit_candidates(limits, &bounds, cap) {
+                let l = ArcLengthLimits {
                     velocity_mps: l.velocity_mps * scale,
                     acceleration_mps2: l.acceleration_mps2 * scale,
                     jerk_mps3: l.jerk_mps3 * scale,
+                };
+                let t = rest_to_rest(to - from, &l, None, part)?;
+                if best
+                    .as_ref()
+                    .is_none_or(|(_, b)| t.get_duration() < b.get_duration())
+                {
+                    best = Some((l, t));
                 }
-            })
-            .collect();
-        let mut trajectories = stretches
-            .iter()
-            .zip(&stretch_limits)
-            .map(|(&(from, to, _, part), l)| rest_to_rest(to - from, l, None, part))
-            .collect::<Result<Vec<_>, _>>()?;
+            }
+            let Some((l, t)) = best else {
+                return Err(TimingError::Ruckig {
+                    part,
+                    message: format!("no positive arc-length limits fit the curvature {bounds:?}"),
+                });
+            };
+            stretch_limits.push(l);
+            trajectories.push(t);
+        }
         let fastest_s: f64 = trajectories.iter().map(|t| t.get_duration()).sum();
         if let Some(requested) = requested_s {
             if matches!(options.duration, DurationGoal::Exactly(_))
@@ -310,14 +325,23 @@ impl<P: ArcLengthPath> TimedPath<P> {
             let d = profile.trajectory.get_duration();
             for i in 0..=CHECK_SAMPLES {
                 // Just inside each profile's ends, where ruckig's jerk is that of the profile.
-                let t = profile.t_start_s + d * (i as f64 / CHECK_SAMPLES as f64).clamp(1e-9, 1.0 - 1e-9);
+                let t = profile.t_start_s
+                    + d * (i as f64 / CHECK_SAMPLES as f64).clamp(1e-9, 1.0 - 1e-9);
                 if self.state_at(t).velocity_mps < -1e-12 {
-                    return Some(("arc-length velocity sign", self.state_at(t).velocity_mps, 0.0));
+                    return Some((
+                        "arc-length velocity sign",
+                        self.state_at(t).velocity_mps,
+                        0.0,
+                    ));
                 }
                 let c = self.cartesian_at(t);
                 for (quantity, value, limit) in [
                     ("velocity", c.velocity_world_mps.norm(), l.max_velocity_mps),
-                    ("acceleration", c.acceleration_world_mps2.norm(), l.max_acceleration_mps2),
+                    (
+                        "acceleration",
+                        c.acceleration_world_mps2.norm(),
+                        l.max_acceleration_mps2,
+                    ),
                     ("jerk", c.jerk_world_mps3.norm(), l.max_jerk_mps3),
                 ] {
                     if value > limit * (1.0 + CHECK_SLACK) {
@@ -333,9 +357,15 @@ impl<P: ArcLengthPath> TimedPath<P> {
     /// `T/⌈T/sample_period_s⌉ ≤ sample_period_s`, first waypoint at 0, last exactly at `T`;
     /// orientations as `[roll, pitch, yaw]` with `R = Rz(yaw)·Ry(pitch)·Rx(roll)` (the
     /// convention of [`crate::plan::pose_from_file`]).
-    pub fn to_trajectory(&self, contact: &str, sample_period_s: f64) -> Result<Trajectory, TimingError> {
+    pub fn to_trajectory(
+        &self,
+        contact: &str,
+        sample_period_s: f64,
+    ) -> Result<Trajectory, TimingError> {
         positive("sample_period_s", sample_period_s)?;
-        let intervals = ((self.duration_s / sample_period_s) * (1.0 - 1e-12)).ceil().max(1.0);
+        let intervals = ((self.duration_s / sample_period_s) * (1.0 - 1e-12))
+            .ceil()
+            .max(1.0);
         if intervals > 1e7 {
             return Err(TimingError::NotPositive {
                 field: "sample_period_s (more than 10⁷ waypoints)",

@@ -8,7 +8,7 @@
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
-use super::error::{finite_pose, TimingError};
+use super::error::{finite_pose, positive, TimingError};
 use super::path::{ArcLengthPath, CurvatureBounds, OrientationBlend, PathPoint};
 
 /// Intervals of the arc-length table (uniform in `u`).
@@ -16,6 +16,9 @@ const INTERVALS: usize = 64;
 /// Samples of the curvature bounds (uniform in `u`), and their safety factor. The timing checks
 /// its result against the Cartesian limits afterwards, so a bound a little low is caught there.
 const BOUND_SAMPLES: usize = 2048;
+/// Samples of the curvature while choosing the tangent scale, and the scales tried.
+const SELECTION_SAMPLES: usize = 256;
+const TANGENT_SCALES: [f64; 6] = [0.75, 1.0, 1.25, 1.5, 2.0, 2.5];
 const BOUND_SAFETY: f64 = 1.02;
 
 /// 8-point Gauss–Legendre nodes on [−1, 1] (exact for polynomials of degree ≤ 15).
@@ -41,8 +44,8 @@ const GL_WEIGHTS: [f64; 8] = [
 ];
 
 /// `p(u) = Σ c_k u^k`, k = 0..5, with `p(0) = P₀`, `p′(0) = m·d₀`, `p″(0) = 0`, `p(1) = P₁`,
-/// `p′(1) = m·d₁`, `p″(1) = 0` and `m = |P₁ − P₀|` (the chord: the usual tangent scale of
-/// Hermite curves, which keeps the curve close to the chord without loops).
+/// `p′(1) = m·d₁`, `p″(1) = 0` and `m = scale·|P₁ − P₀|` (a multiple of the chord, the usual
+/// tangent scale of Hermite curves; [`TransferCurve::new`] picks the scale).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TransferCurve {
     coefficients: [Vector3<f64>; 6],
@@ -61,6 +64,65 @@ impl TransferCurve {
         start_direction_world: &Vector3<f64>,
         end_world: &Isometry3<f64>,
         end_direction_world: &Vector3<f64>,
+    ) -> Result<Self, TimingError> {
+        // The tangent scale: of a few, the one with the smallest L·√κ_max, a proxy of the time a
+        // curvature-limited timing needs (the speed allowed by the centripetal acceleration is
+        // ∝ 1/√κ). Deterministic; on the paper's step-up the scale 1.5 wins (5.1 s instead of
+        // 5.4 s at scale 1 with 0.1 m/s, 0.2 m/s², 1 m/s³).
+        let mut best: Option<(f64, f64)> = None;
+        for scale in TANGENT_SCALES {
+            let Ok(curve) = Self::build(
+                start_world,
+                start_direction_world,
+                end_world,
+                end_direction_world,
+                scale,
+                SELECTION_SAMPLES,
+            ) else {
+                continue;
+            };
+            let cost = curve.length_m() * curve.bounds.max_curvature_per_m.sqrt();
+            if best.is_none_or(|(_, c)| cost < c) {
+                best = Some((scale, cost));
+            }
+        }
+        let scale = best.map_or(1.0, |(s, _)| s);
+        Self::build(
+            start_world,
+            start_direction_world,
+            end_world,
+            end_direction_world,
+            scale,
+            BOUND_SAMPLES,
+        )
+    }
+
+    /// As [`new`](Self::new) with end tangents `scale` × the chord.
+    pub fn with_tangent_scale(
+        start_world: &Isometry3<f64>,
+        start_direction_world: &Vector3<f64>,
+        end_world: &Isometry3<f64>,
+        end_direction_world: &Vector3<f64>,
+        scale: f64,
+    ) -> Result<Self, TimingError> {
+        positive("transfer tangent scale", scale)?;
+        Self::build(
+            start_world,
+            start_direction_world,
+            end_world,
+            end_direction_world,
+            scale,
+            BOUND_SAMPLES,
+        )
+    }
+
+    fn build(
+        start_world: &Isometry3<f64>,
+        start_direction_world: &Vector3<f64>,
+        end_world: &Isometry3<f64>,
+        end_direction_world: &Vector3<f64>,
+        scale: f64,
+        bound_samples: usize,
     ) -> Result<Self, TimingError> {
         finite_pose("transfer start pose", start_world)?;
         finite_pose("transfer end pose", end_world)?;
@@ -86,7 +148,7 @@ impl TransferCurve {
                 problem: format!("its ends coincide ({chord} m apart)"),
             });
         }
-        let (v0, v1, delta) = (d0 * chord, d1 * chord, p1 - p0);
+        let (v0, v1, delta) = (d0 * chord * scale, d1 * chord * scale, p1 - p0);
         // Quintic Hermite with zero end accelerations, in the monomial basis.
         let coefficients = [
             p0,
@@ -105,13 +167,16 @@ impl TransferCurve {
         let mut s = 0.0;
         curve.cumulative_m.push(0.0);
         for k in 0..INTERVALS {
-            s += curve.length_between(k as f64 / INTERVALS as f64, (k + 1) as f64 / INTERVALS as f64);
+            s += curve.length_between(
+                k as f64 / INTERVALS as f64,
+                (k + 1) as f64 / INTERVALS as f64,
+            );
             curve.cumulative_m.push(s);
         }
         let mut min_speed = f64::INFINITY;
         let mut bounds = CurvatureBounds::STRAIGHT;
-        for i in 0..=BOUND_SAMPLES {
-            let u = i as f64 / BOUND_SAMPLES as f64;
+        for i in 0..=bound_samples {
+            let u = i as f64 / bound_samples as f64;
             min_speed = min_speed.min(curve.derivatives_u(u)[1].norm());
             let p = curve.point_at_u(u);
             bounds = bounds.max(CurvatureBounds {
@@ -123,7 +188,7 @@ impl TransferCurve {
             return Err(TimingError::Degenerate {
                 what: "transfer curve",
                 problem: format!(
-                    "it has a cusp (|dp/du| falls to {min_speed:.3e} m): the exit and entry directions are incompatible with the ends"
+                    "it has a cusp (|dp/du| falls to {min_speed:.3e} m): the end lies back along the exit direction (from a free pose use `reach`, which does not lift)"
                 ),
             });
         }
@@ -186,7 +251,10 @@ impl TransferCurve {
             .partition_point(|&c| c <= s)
             .saturating_sub(1)
             .min(INTERVALS - 1);
-        let (u_lo, u_hi) = (k as f64 / INTERVALS as f64, (k + 1) as f64 / INTERVALS as f64);
+        let (u_lo, u_hi) = (
+            k as f64 / INTERVALS as f64,
+            (k + 1) as f64 / INTERVALS as f64,
+        );
         let (s_lo, s_hi) = (self.cumulative_m[k], self.cumulative_m[k + 1]);
         let mut u = u_lo + (u_hi - u_lo) * ((s - s_lo) / (s_hi - s_lo)).clamp(0.0, 1.0);
         for _ in 0..30 {
@@ -224,7 +292,10 @@ mod tests {
     use nalgebra::Translation3;
 
     fn curve() -> TransferCurve {
-        let a = Isometry3::from_parts(Translation3::new(0.0, 0.25, 0.05), UnitQuaternion::identity());
+        let a = Isometry3::from_parts(
+            Translation3::new(0.0, 0.25, 0.05),
+            UnitQuaternion::identity(),
+        );
         let b = Isometry3::from_parts(
             Translation3::new(0.02, 0.27, 0.19),
             UnitQuaternion::from_euler_angles(0.226, 0.0, 0.0),
@@ -240,15 +311,21 @@ mod tests {
         let n = 20_000;
         let poly: f64 = (0..n)
             .map(|i| {
-                (c.derivatives_u((i + 1) as f64 / n as f64)[0] - c.derivatives_u(i as f64 / n as f64)[0])
+                (c.derivatives_u((i + 1) as f64 / n as f64)[0]
+                    - c.derivatives_u(i as f64 / n as f64)[0])
                     .norm()
             })
             .sum();
-        assert!((poly - c.length_m()).abs() < 1e-8, "{poly} vs {}", c.length_m());
+        assert!(
+            (poly - c.length_m()).abs() < 1e-8,
+            "{poly} vs {}",
+            c.length_m()
+        );
         // Distances along the curve: the chord of a short step is the step in s.
         for s in [0.01, 0.05, 0.1, c.length_m() - 0.01] {
             let h = 1e-4;
-            let chord = (c.point_at(s + h).position_world_m - c.point_at(s).position_world_m).norm();
+            let chord =
+                (c.point_at(s + h).position_world_m - c.point_at(s).position_world_m).norm();
             assert!((chord - h).abs() < 1e-8, "s = {s}: {chord}");
         }
     }
@@ -265,7 +342,10 @@ mod tests {
             assert!((d1 - p(s).tangent_world).norm() < 1e-7, "s = {s}");
             assert!((d2 - p(s).curvature_world_per_m).norm() < 1e-5, "s = {s}");
             let scale = p(s).third_derivative_world_per_m2.norm().max(1.0);
-            assert!((d3 - p(s).third_derivative_world_per_m2).norm() < 1e-4 * scale, "s = {s}");
+            assert!(
+                (d3 - p(s).third_derivative_world_per_m2).norm() < 1e-4 * scale,
+                "s = {s}"
+            );
         }
     }
 
