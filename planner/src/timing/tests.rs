@@ -471,3 +471,77 @@ fn sampling_puts_the_last_waypoint_at_the_duration_on_a_uniform_grid() {
         );
     }
 }
+
+#[test]
+fn orientation_angles_are_unwrapped_across_the_yaw_seam() {
+    // Yaw from π − 0.2 to −π + 0.2 through π: the sampled yaw must not jump by 2π.
+    let a = pose_from_file([0.0, 0.0, 0.0], [0.1, 0.0, std::f64::consts::PI - 0.2]);
+    let b = pose_from_file([0.2, 0.0, 0.0], [0.1, 0.0, -std::f64::consts::PI + 0.2]);
+    let timed = time_path(&LinePath::new(&a, &b).unwrap(), &HAND, &fastest()).unwrap();
+    let w = timed.to_trajectory("x", 0.02).unwrap().waypoints;
+    for pair in w.windows(2) {
+        for i in 0..3 {
+            assert!(
+                (pair[1].rpy_world_rad[i] - pair[0].rpy_world_rad[i]).abs() < 0.05,
+                "{pair:?}"
+            );
+        }
+    }
+    // Still the same rotations, and yaw ends beyond π (unwrapped).
+    let last = w.last().unwrap();
+    assert!(
+        pose_from_file(last.position_world_m, last.rpy_world_rad)
+            .rotation
+            .angle_to(&b.rotation)
+            < 1e-12
+    );
+    assert!(last.rpy_world_rad[2] > std::f64::consts::PI);
+}
+
+mod property {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+
+        /// Any swing between two placements whose normals are within 60° of up, within any
+        /// limits: either a clear geometric error, or waypoints that pass the validator's own
+        /// trajectory check, start and end at the placements and approach at the approach speed.
+        #[test]
+        fn any_swing_passes_the_validator_trajectory_check(
+            target in (-0.3f64..0.3, -0.3f64..0.3, -0.1f64..0.3),
+            from_rp in (-0.5f64..0.5, -0.5f64..0.5),
+            to_rp in (-1.0f64..1.0, -1.0f64..1.0),
+            yaw in -3.0f64..3.0,
+            clearance in 0.01f64..0.1,
+            approach in 0.005f64..0.05,
+            v in 0.05f64..1.0,
+            a in 0.1f64..3.0,
+            j in 0.5f64..20.0,
+            approach_speed in 0.01f64..0.1,
+        ) {
+            let from = pose_from_file([0.0, 0.09, 0.0], [from_rp.0, from_rp.1, 0.0]);
+            let to = pose_from_file([target.0, target.1, target.2], [to_rp.0, to_rp.1, yaw]);
+            let path = match swing(&from, &to, clearance, approach) {
+                Ok(p) => p,
+                Err(TimingError::Degenerate { .. }) => return Ok(()),
+                Err(e) => panic!("{e}"),
+            };
+            let options = TimingOptions { duration: DurationGoal::Fastest, approach_speed_mps: Some(approach_speed) };
+            let l = limits(v, a, j);
+            let timed = time_path(&path, &l, &options).unwrap();
+            let trajectory = timed.to_trajectory("RightHandPad", 0.02).unwrap();
+            let w = &trajectory.waypoints;
+            prop_assert!((Vector3::from(w[0].position_world_m) - from.translation.vector).norm() < 1e-12);
+            prop_assert!((Vector3::from(w[w.len() - 1].position_world_m) - to.translation.vector).norm() < 1e-9);
+            let outcome = check_of(&example_with("right_hand_to_board", &trajectory), "right_hand_to_board", Check::Trajectory);
+            prop_assert!(outcome.failure.is_none(), "{:?}", outcome.failure);
+            let t_approach = timed.approach_start_time_s().unwrap();
+            for k in 0..=100 {
+                let t = t_approach + (timed.duration_s() - t_approach) * k as f64 / 100.0;
+                prop_assert!(timed.cartesian_at(t).velocity_world_mps.norm() <= approach_speed.min(v) * (1.0 + 1e-9));
+            }
+        }
+    }
+}

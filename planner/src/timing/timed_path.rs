@@ -21,6 +21,8 @@
 //! their norms cannot exceed the true maxima: a motion within the limits passes `planner
 //! validate`. (On a grid with a shorter last step the jerk difference is not such an average.)
 
+use std::f64::consts::TAU;
+
 use nalgebra::{Isometry3, Translation3, Vector3};
 use rsruckig::prelude::{
     InputParameter, Ruckig, RuckigResult, ThrowErrorHandler, Trajectory as RuckigTrajectory,
@@ -356,7 +358,9 @@ impl<P: ArcLengthPath> TimedPath<P> {
     /// The motion sampled into the plan's waypoints of `contact`: a uniform grid of step
     /// `T/⌈T/sample_period_s⌉ ≤ sample_period_s`, first waypoint at 0, last exactly at `T`;
     /// orientations as `[roll, pitch, yaw]` with `R = Rz(yaw)·Ry(pitch)·Rx(roll)` (the
-    /// convention of [`crate::plan::pose_from_file`]).
+    /// convention of [`crate::plan::pose_from_file`]), unwrapped along the trajectory (no 2π
+    /// jumps between waypoints). Near pitch = ±π/2 roll and yaw are ill-conditioned and may
+    /// still change fast between waypoints (a limit of the plan's angle format).
     pub fn to_trajectory(
         &self,
         contact: &str,
@@ -373,6 +377,7 @@ impl<P: ArcLengthPath> TimedPath<P> {
             });
         }
         let n = intervals as usize;
+        let mut previous_rpy: Option<[f64; 3]> = None;
         let waypoints = (0..=n)
             .map(|k| {
                 let time_s = if k == n {
@@ -382,11 +387,20 @@ impl<P: ArcLengthPath> TimedPath<P> {
                 };
                 let pose = self.pose_at(time_s);
                 let (roll, pitch, yaw) = pose.rotation.euler_angles();
+                let mut rpy = [roll, pitch, yaw];
+                // Unwrapped: each angle within π of the previous waypoint's (the same rotation),
+                // so that interpolating the angles between waypoints does not spin the patch.
+                if let Some(prev) = previous_rpy {
+                    for (angle, before) in rpy.iter_mut().zip(prev) {
+                        *angle += TAU * ((before - *angle) / TAU).round();
+                    }
+                }
+                previous_rpy = Some(rpy);
                 let Translation3 { vector } = pose.translation;
                 Waypoint {
                     time_s,
                     position_world_m: [vector.x, vector.y, vector.z],
-                    rpy_world_rad: [roll, pitch, yaw],
+                    rpy_world_rad: rpy,
                 }
             })
             .collect();
