@@ -2,7 +2,7 @@
 //! ruckig along the arc length, and their sampling into the plan's timed waypoints.
 //!
 //! A path ([`ArcLengthPath`]: [`LinePath`], [`CirclePath`], [`TransferCurve`], or a
-//! [`CompositePath`] of them such as a [`swing`]) gives the patch pose as a function of the arc
+//! [`CompositePath`] of them such as a [`swing`] or a [`reach`]) gives the patch pose as a function of the arc
 //! length of its centre; [`time_path`] times it within the Cartesian [`MotionLimits`] of the
 //! centre (the limits on `s` are derived from the path's curvature in [`limits`]), and
 //! [`TimedPath::to_trajectory`] writes the plan's [`Trajectory`], which `planner validate`

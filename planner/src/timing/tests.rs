@@ -545,3 +545,40 @@ mod property {
         }
     }
 }
+
+#[test]
+fn the_paper_shuffle_slides_the_foot_10_cm_back_in_3_s() {
+    // Samadi 2021, §V: the left foot slides 0.10 m backward in 3 s on the slope (roll 0.226 rad).
+    let foot = pose_from_file([0.017, 0.25, 0.10], [0.226, 0.0, 0.0]);
+    let backward = foot.rotation * -Vector3::x();
+    let slide = LinePath::along(&foot, &backward, 0.10).unwrap();
+    let options = TimingOptions {
+        duration: DurationGoal::Exactly(3.0),
+        approach_speed_mps: None,
+    };
+    let timed = time_path(&slide, &FOOT, &options).unwrap();
+    assert_eq!(timed.approach_start_time_s(), None);
+    let trajectory = timed.to_trajectory("LeftFoot", 0.02).unwrap();
+    let w = &trajectory.waypoints;
+    assert_eq!((w.len(), w[w.len() - 1].time_s), (151, 3.0));
+    let end = Vector3::from(w[150].position_world_m);
+    assert!((end - foot.translation.vector - backward * 0.10).norm() < 1e-12);
+    // On the slope's plane throughout, with the foot's orientation.
+    let normal = foot.rotation * Vector3::z();
+    for p in w {
+        let d = Vector3::from(p.position_world_m) - foot.translation.vector;
+        assert!(d.dot(&normal).abs() < 1e-12);
+        assert!(
+            pose_from_file(p.position_world_m, p.rpy_world_rad)
+                .rotation
+                .angle_to(&foot.rotation)
+                < 1e-12
+        );
+    }
+    let outcome = check_of(
+        &example_with("wipe_circle", &trajectory),
+        "wipe_circle",
+        Check::Trajectory,
+    );
+    assert_eq!(outcome.failure, None, "{}", outcome.detail);
+}
