@@ -135,6 +135,8 @@ pub fn time_path<P: ArcLengthPath + Clone>(
     if approach_length >= MIN_PATH_LENGTH_M {
         stretches.push((travel_end, length, approach_cap, "approach"));
     }
+    // One generator for every profile (ruckig's calculator keeps no state between `calculate`s).
+    let mut otg = Ruckig::<1, ThrowErrorHandler>::new(None, 0.01);
     let mut last_violation = None;
     for attempt in 0..=MAX_SLOWDOWNS {
         let scale = SLOWDOWN.powi(attempt as i32);
@@ -150,7 +152,7 @@ pub fn time_path<P: ArcLengthPath + Clone>(
                     acceleration_mps2: l.acceleration_mps2 * scale,
                     jerk_mps3: l.jerk_mps3 * scale,
                 };
-                let t = rest_to_rest(to - from, &l, None, part)?;
+                let t = rest_to_rest(&mut otg, to - from, &l, None, part)?;
                 if best
                     .as_ref()
                     .is_none_or(|(_, b)| t.get_duration() < b.get_duration())
@@ -182,7 +184,8 @@ pub fn time_path<P: ArcLengthPath + Clone>(
             if extra > 0.0 {
                 let (from, to, _, part) = stretches[0];
                 let minimum = trajectories[0].get_duration() + extra;
-                trajectories[0] = rest_to_rest(to - from, &stretch_limits[0], Some(minimum), part)?;
+                trajectories[0] =
+                    rest_to_rest(&mut otg, to - from, &stretch_limits[0], Some(minimum), part)?;
             }
         }
         let mut profiles = Vec::with_capacity(trajectories.len());
@@ -218,6 +221,7 @@ pub fn time_path<P: ArcLengthPath + Clone>(
 
 /// Ruckig's rest-to-rest profile of `s` over `distance_m`, at least `minimum_duration_s` long.
 fn rest_to_rest(
+    otg: &mut Ruckig<1, ThrowErrorHandler>,
     distance_m: f64,
     limits: &ArcLengthLimits,
     minimum_duration_s: Option<f64>,
@@ -230,7 +234,6 @@ fn rest_to_rest(
     input.max_acceleration[0] = limits.acceleration_mps2;
     input.max_jerk[0] = limits.jerk_mps3;
     input.minimum_duration = minimum_duration_s;
-    let mut otg = Ruckig::<1, ThrowErrorHandler>::new(None, 0.01);
     let mut trajectory = RuckigTrajectory::<1>::new(None);
     match otg.calculate(&input, &mut trajectory) {
         Ok(RuckigResult::Working) => Ok(trajectory),
