@@ -520,6 +520,7 @@ mod property {
             a in 0.1f64..3.0,
             j in 0.5f64..20.0,
             approach_speed in 0.01f64..0.1,
+            slower in 1.0f64..4.0,
         ) {
             let from = pose_from_file([0.0, 0.09, 0.0], [from_rp.0, from_rp.1, 0.0]);
             let to = pose_from_file([target.0, target.1, target.2], [to_rp.0, to_rp.1, yaw]);
@@ -528,9 +529,13 @@ mod property {
                 Err(TimingError::Degenerate { .. }) => return Ok(()),
                 Err(e) => panic!("{e}"),
             };
-            let options = TimingOptions { duration: DurationGoal::Fastest, approach_speed_mps: Some(approach_speed) };
+            let options = |duration| TimingOptions { duration, approach_speed_mps: Some(approach_speed) };
             let l = limits(v, a, j);
-            let timed = time_path(&path, &l, &options).unwrap();
+            let fastest_s = time_path(&path, &l, &options(DurationGoal::Fastest)).unwrap().duration_s();
+            // Slowed down by a minimum duration (ruckig's synchronised profile), still monotone
+            // along the path and within the limits.
+            let timed = time_path(&path, &l, &options(DurationGoal::AtLeast(slower * fastest_s))).unwrap();
+            prop_assert!((timed.duration_s() - slower * fastest_s).abs() < 1e-9 * slower * fastest_s);
             let trajectory = timed.to_trajectory("RightHandPad", 0.02).unwrap();
             let w = &trajectory.waypoints;
             prop_assert!((Vector3::from(w[0].position_world_m) - from.translation.vector).norm() < 1e-12);
