@@ -8,4 +8,5 @@
 pub use planner::balance;
 
 pub mod backend;
+pub mod control;
 pub mod udp;

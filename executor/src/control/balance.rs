@@ -1,0 +1,235 @@
+//! The Chebyshev QP online (Samadi 2021, §III): every cycle on the current contact set, sliding
+//! contacts with their current planned velocity and the estimated friction, warm-started.
+
+use nalgebra::{Isometry3, Point3, Vector2, Vector3};
+
+use planner::balance::{BalanceResult, ChebyshevQp, ChebyshevSettings};
+use planner::contact::{
+    Contact, ContactMode, FrictionCoefficient, NormalForceBounds, SlidingMotion,
+    MIN_SLIDING_SPEED_MPS,
+};
+use planner::qp::ActiveSetSolver;
+use planner::stance::{ComConstraint, Stance};
+
+/// One contact as the balance sees it this cycle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BalanceContactInput {
+    /// Patch pose: the planned pose (fixed) or the trajectory's current pose (sliding).
+    pub pose_world_surface: Isometry3<f64>,
+    /// μ: the plan's for fixed contacts, the estimate for sliding ones.
+    pub friction: f64,
+    /// The regulated normal force `(target, tolerance)`, N, if any.
+    pub regulated_normal_force_n: Option<(f64, f64)>,
+    /// Sliding velocity in the surface plane (local x, y), m/s; `None` for a fixed contact.
+    pub sliding_velocity_local_mps: Option<Vector2<f64>>,
+}
+
+/// The online Chebyshev QP: its solver, buffers and warm start kept between cycles.
+#[derive(Debug)]
+pub struct OnlineBalance {
+    qp: ChebyshevQp,
+    solver: ActiveSetSolver,
+    result: BalanceResult,
+    /// The contacts of the last solve (reused; their fields are rewritten every cycle).
+    contacts: Vec<Contact>,
+    /// The plan's normal-force bounds of each of `contacts`.
+    plan_bounds: Vec<NormalForceBounds>,
+    /// Per contact: sliding in the last solve, for the warm-start check.
+    signature: Vec<(usize, bool)>,
+    new_signature: Vec<(usize, bool)>,
+}
+
+impl OnlineBalance {
+    pub fn new(settings: ChebyshevSettings) -> Result<Self, planner::InvalidValue> {
+        Ok(Self {
+            qp: ChebyshevQp::new(settings)?,
+            solver: ActiveSetSolver::default(),
+            result: BalanceResult::default(),
+            contacts: Vec::new(),
+            plan_bounds: Vec::new(),
+            signature: Vec::new(),
+            new_signature: Vec::new(),
+        })
+    }
+
+    pub fn result(&self) -> &BalanceResult {
+        &self.result
+    }
+
+    /// Solves the balance of the contacts `members` (indices in `state_contacts`, which give
+    /// name, limb, patch size and bounds) with this cycle's `inputs` (one per member), the CoM
+    /// pulled towards `com_target_world_m`. `ids[k]` is a stable id of `state_contacts[k]` (its
+    /// robot surface), to reuse the warm start while the set and modes stay the same.
+    ///
+    /// A regulated normal force becomes the bounds `[f − tol, f + tol]` and a sliding contact
+    /// slower than [`MIN_SLIDING_SPEED_MPS`] is balanced as fixed (it sticks), as `planner
+    /// validate` checks plans. The stance is rebuilt every cycle: `Stance::new` validates and
+    /// takes its contacts by value, the one allocation of this stage.
+    pub fn solve(
+        &mut self,
+        mass_kg: f64,
+        gravity_world_mps2: Vector3<f64>,
+        state_contacts: &[planner::plan::PlanContact],
+        members: &[usize],
+        ids: &[usize],
+        inputs: &[BalanceContactInput],
+        com_target_world_m: Point3<f64>,
+    ) -> Result<&BalanceResult, planner::InvalidValue> {
+        self.contacts.truncate(members.len());
+        self.plan_bounds.truncate(members.len());
+        for (k, (&m, input)) in members.iter().zip(inputs).enumerate() {
+            let pc = &state_contacts[m];
+            if self.contacts.len() <= k || self.contacts[k].name != pc.name {
+                let contact = pc.to_fixed_contact().map_err(|e| e.within(&pc.name))?;
+                self.contacts.truncate(k);
+                self.plan_bounds.truncate(k);
+                self.plan_bounds.push(contact.normal_force);
+                self.contacts.push(contact);
+            }
+            let base = self.plan_bounds[k];
+            let c = &mut self.contacts[k];
+            c.pose_world_surface = input.pose_world_surface;
+            c.friction = FrictionCoefficient::new(input.friction)
+                .map_err(|e| e.within(&format!("{}.friction", pc.name)))?;
+            c.normal_force = match input.regulated_normal_force_n {
+                Some((f, tol)) => NormalForceBounds::new((f - tol).max(0.0), Some(f + tol))
+                    .map_err(|e| e.within(&format!("{}.normal_force", pc.name)))?,
+                None => base,
+            };
+            c.mode = match input.sliding_velocity_local_mps {
+                Some(v) if v.norm() >= MIN_SLIDING_SPEED_MPS => {
+                    let f_n = input
+                        .regulated_normal_force_n
+                        .map_or(pc.force_target_local_n[2], |(f, _)| f)
+                        .max(1e-3);
+                    ContactMode::Sliding(
+                        SlidingMotion::new(v, f_n)
+                            .map_err(|e| e.within(&format!("{}.mode", pc.name)))?,
+                    )
+                }
+                _ => ContactMode::Fixed,
+            };
+        }
+        self.new_signature.clear();
+        self.new_signature.extend(
+            members
+                .iter()
+                .zip(&self.contacts)
+                .map(|(&m, c)| (ids[m], c.mode.is_sliding())),
+        );
+        let warm = self.new_signature == self.signature && !self.result.active_set.is_empty();
+        std::mem::swap(&mut self.signature, &mut self.new_signature);
+        let stance = Stance::new(
+            mass_kg,
+            gravity_world_mps2,
+            self.contacts.clone(),
+            ComConstraint::Free {
+                target_world: com_target_world_m,
+            },
+        )?;
+        let warm_start = if warm {
+            Some(std::mem::take(&mut self.result.active_set))
+        } else {
+            None
+        };
+        self.qp.solve_into(
+            &stance,
+            &mut self.solver,
+            warm_start.as_deref(),
+            &mut self.result,
+        );
+        Ok(&self.result)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example() -> planner::plan::LoadedPlan {
+        let text = include_str!("../../../planner/src/plan/testdata/example.plan.json");
+        planner::plan::parse_plan_json(text, std::path::Path::new("example.plan.json")).unwrap()
+    }
+
+    #[test]
+    fn the_wiping_state_balances_and_slides_against_its_velocity() {
+        let plan = example().plan;
+        let state = plan
+            .states
+            .iter()
+            .find(|s| s.name == "wipe_circle")
+            .unwrap();
+        let contacts = &state.contacts;
+        let v = Vector2::new(0.03, -0.04);
+        let inputs: Vec<BalanceContactInput> = contacts
+            .iter()
+            .map(|c| BalanceContactInput {
+                pose_world_surface: c.pose_world_surface(),
+                friction: c.friction,
+                regulated_normal_force_n: c.normal_force.map(|t| (t.target_n, t.tolerance_n)),
+                sliding_velocity_local_mps: (c.mode == planner::plan::PlanContactMode::Sliding)
+                    .then_some(v),
+            })
+            .collect();
+        let ids: Vec<usize> = (0..contacts.len()).collect();
+        let members = ids.clone();
+        let mut b = OnlineBalance::new(ChebyshevSettings::default()).unwrap();
+        let target = Point3::from(state.com_target_world_m);
+        let r = b
+            .solve(
+                plan.mass_kg,
+                Vector3::new(0.0, 0.0, -9.80665),
+                contacts,
+                &members,
+                &ids,
+                &inputs,
+                target,
+            )
+            .unwrap();
+        assert!(r.is_feasible(), "{:?}", r.status);
+        let sol = r.solution.as_ref().unwrap();
+        let hand = contacts
+            .iter()
+            .position(|c| c.name == "RightHandPad")
+            .unwrap();
+        let f = sol.contacts[hand].force_local_n;
+        // f_t = −μ f_n v/|v| (eq. 9) with μ = 1.0 and the regulated 15 N.
+        assert!((f.z - 15.0).abs() < 1e-6, "{f}");
+        assert!((f.xy() + 15.0 * v.normalize()).norm() < 1e-6, "{f}");
+        let cold_iterations = r.iterations;
+        // The same stance again is warm-started: no more iterations than cold.
+        let r = b
+            .solve(
+                plan.mass_kg,
+                Vector3::new(0.0, 0.0, -9.80665),
+                contacts,
+                &members,
+                &ids,
+                &inputs,
+                target,
+            )
+            .unwrap();
+        assert!(r.is_feasible());
+        assert!(
+            r.iterations <= cold_iterations,
+            "{} > {cold_iterations}",
+            r.iterations
+        );
+        // With the hand's friction estimated at 0.2 the tangential force follows the estimate.
+        let mut low = inputs.clone();
+        low[hand].friction = 0.2;
+        let r = b
+            .solve(
+                plan.mass_kg,
+                Vector3::new(0.0, 0.0, -9.80665),
+                contacts,
+                &members,
+                &ids,
+                &low,
+                target,
+            )
+            .unwrap();
+        let f = r.solution.as_ref().unwrap().contacts[hand].force_local_n;
+        assert!((f.xy().norm() - 0.2 * 15.0).abs() < 1e-6, "{f}");
+    }
+}

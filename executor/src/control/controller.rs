@@ -1,0 +1,848 @@
+//! The controller: estimator → plan runner → Chebyshev QP → tasks → whole-body QP → joint targets,
+//! with friction estimation and safety, one call per 5 ms cycle.
+
+use std::time::Instant;
+
+use nalgebra::{DVector, Isometry3, Matrix3xX, Matrix6xX, Point3, Vector2, Vector3};
+
+use planner::balance::{BalanceStatus, ChebyshevSettings};
+use planner::plan::{LoadedPlan, PlanContact, PlanContactMode};
+use planner::qp::QpStatus;
+use planner::robot::{com_jacobian, frame_jacobian, FrameId, RobotDescription, RobotModel};
+
+use super::balance::{BalanceContactInput, OnlineBalance};
+use super::error::ControlError;
+use super::estimator::{Anchor, PatchWrench, StateEstimator};
+use super::friction::FrictionEstimator;
+use super::fsm::{normal_force_target_n, sample_trajectory, FsmStatus, PlanRunner};
+use super::output::{
+    BalanceReport, ContactReport, ContactRole, CycleOutput, CycleStatus, StageTimings,
+};
+use super::safety::{SafetyMonitor, StopReason};
+use super::settings::ControllerSettings;
+use super::wbc::WholeBodyQp;
+use crate::backend::{JointTargets, Sensors};
+
+/// A robot contact surface with the force sensor on its link.
+#[derive(Clone, Debug)]
+struct SurfaceSlot {
+    name: String,
+    frame: FrameId,
+    sensor: Option<(String, FrameId)>,
+}
+
+/// One joint of the backend's order.
+#[derive(Clone, Copy, Debug)]
+struct JointSlot {
+    q: usize,
+    v: usize,
+    lower: f64,
+    upper: f64,
+    max_velocity: f64,
+}
+
+/// Below this measured normal force a patch is treated as not touching: its tilt is tracked
+/// by pose, not by CoP admittance, N.
+const TOUCH_FORCE_N: f64 = 1.0;
+
+/// The whole-body admittance controller of Samadi 2021, §IV, running one plan.
+#[derive(Debug)]
+pub struct Controller {
+    model: RobotModel,
+    plan: LoadedPlan,
+    settings: ControllerSettings,
+    joint_names: Vec<String>,
+    joints: Vec<JointSlot>,
+    half_sitting: DVector<f64>,
+    surfaces: Vec<SurfaceSlot>,
+    /// `slots[state][k]`: the surface slot of contact k of that state.
+    slots: Vec<Vec<usize>>,
+    fsm: PlanRunner,
+    estimator: StateEstimator,
+    balance: OnlineBalance,
+    wbc: WholeBodyQp,
+    safety: SafetyMonitor,
+    friction: Vec<Option<FrictionEstimator>>,
+    friction_gamma: f64,
+    measured: Vec<Option<PatchWrench>>,
+    targets: JointTargets,
+    started: bool,
+    initial_tilt_rad: f64,
+    jac: Matrix6xX<f64>,
+    jac_local: Matrix6xX<f64>,
+    jac_com: Matrix3xX<f64>,
+    anchors: Vec<Anchor>,
+    balance_members: Vec<usize>,
+    balance_inputs: Vec<BalanceContactInput>,
+    /// Desired (force, torque, in balance) per contact of the current state.
+    desired: Vec<(Vector3<f64>, Vector3<f64>, bool)>,
+    output: CycleOutput,
+}
+
+impl Controller {
+    /// A controller for `plan` on the robot `model` + `description`. The backend's joints must
+    /// be the model's actuated joints in model order ([`Self::joint_names`]). Errors name the
+    /// plan field or setting that cannot be executed (a contact that is not a robot surface).
+    pub fn new(
+        model: &RobotModel,
+        description: &RobotDescription,
+        plan: LoadedPlan,
+        settings: ControllerSettings,
+    ) -> Result<Self, ControlError> {
+        settings.validate()?;
+        if !model.has_floating_base() {
+            return Err(ControlError::invalid(
+                "robot",
+                "the controller needs a floating-base model",
+            ));
+        }
+        let mut joint_names = Vec::new();
+        let mut joints = Vec::new();
+        for j in model.actuated_joints() {
+            joint_names.push(j.name.clone());
+            joints.push(JointSlot {
+                q: j.idx_q,
+                v: j.idx_v,
+                lower: j.limits.lower,
+                upper: j.limits.upper,
+                max_velocity: if j.limits.velocity.is_finite() {
+                    j.limits.velocity * settings.velocity_limit_fraction
+                } else {
+                    1.0
+                },
+            });
+        }
+        let mut surfaces = Vec::new();
+        for s in &description.surfaces {
+            let frame = model.frame_id(&s.name).ok_or_else(|| {
+                ControlError::invalid(
+                    format!("robot surfaces.{}", s.name),
+                    "not a frame of the model",
+                )
+            })?;
+            let body = model.frame(frame).body;
+            let sensor = description.force_sensors.iter().find_map(|fs| {
+                let f = model.frame_id(&fs.frame)?;
+                (model.frame(f).body == body).then(|| (fs.name.clone(), f))
+            });
+            surfaces.push(SurfaceSlot {
+                name: s.name.clone(),
+                frame,
+                sensor,
+            });
+        }
+        let mut slots = Vec::new();
+        for (i, state) in plan.plan.states.iter().enumerate() {
+            let mut row = Vec::new();
+            for (k, c) in state.contacts.iter().enumerate() {
+                let slot = surfaces
+                    .iter()
+                    .position(|s| s.name == c.name)
+                    .ok_or_else(|| {
+                        ControlError::invalid(
+                            format!("states[{i}].contacts[{k}].name"),
+                            format!(
+                                "`{}` is not a contact surface of the robot (it has: {})",
+                                c.name,
+                                surfaces
+                                    .iter()
+                                    .map(|s| s.name.as_str())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ),
+                        )
+                    })?;
+                let needs_sensor = c.normal_force.is_some() || c.mode == PlanContactMode::Sliding;
+                if needs_sensor && surfaces[slot].sensor.is_none() {
+                    return Err(ControlError::invalid(
+                        format!("states[{i}].contacts[{k}]"),
+                        format!(
+                            "`{}` is force-controlled but no force sensor is on its link",
+                            c.name
+                        ),
+                    ));
+                }
+                row.push(slot);
+            }
+            slots.push(row);
+        }
+        let gravity = plan.gravity_world_mps2;
+        let q_index: Vec<usize> = joints.iter().map(|j| j.q).collect();
+        let nv = model.nv();
+        let n_surfaces = surfaces.len();
+        let friction_gamma = FrictionEstimator::gamma_for(
+            settings.control_period_s,
+            settings.friction_time_constant_s,
+        );
+        let fsm = PlanRunner::new(&plan.plan.states, 0.0);
+        let first = fsm.current();
+        let output = CycleOutput {
+            cycle: 0,
+            time_s: 0.0,
+            state_index: 0,
+            state_name: first.name.clone(),
+            state_kind: first.kind,
+            time_in_state_s: 0.0,
+            state_progress: 0.0,
+            status: CycleStatus::Running,
+            com_measured_world_m: Vector3::zeros(),
+            com_target_world_m: Vector3::from(first.com_target_world_m),
+            balance: BalanceReport {
+                status: BalanceStatus::Marginal,
+                radius: f64::NAN,
+                iterations: 0,
+            },
+            contacts: Vec::new(),
+            base_pose_world: Isometry3::identity(),
+            base_anchor_residual_m: 0.0,
+            base_tilt_rad: 0.0,
+            whole_body_status: "optimal",
+            timings: StageTimings::default(),
+            targets: JointTargets {
+                positions_rad: vec![0.0; joints.len()],
+            },
+        };
+        Ok(Self {
+            half_sitting: description.half_sitting(model),
+            estimator: StateEstimator::new(model, q_index, gravity),
+            balance: OnlineBalance::new(ChebyshevSettings::default())?,
+            wbc: WholeBodyQp::new(nv),
+            safety: SafetyMonitor::new(n_surfaces),
+            friction: vec![None; n_surfaces],
+            friction_gamma,
+            measured: vec![None; n_surfaces],
+            targets: JointTargets {
+                positions_rad: vec![0.0; joints.len()],
+            },
+            started: false,
+            initial_tilt_rad: 0.0,
+            jac: Matrix6xX::zeros(nv),
+            jac_local: Matrix6xX::zeros(nv),
+            jac_com: Matrix3xX::zeros(nv),
+            anchors: Vec::with_capacity(n_surfaces),
+            balance_members: Vec::with_capacity(n_surfaces),
+            balance_inputs: Vec::with_capacity(n_surfaces),
+            desired: Vec::with_capacity(n_surfaces),
+            model: model.clone(),
+            plan,
+            settings,
+            joint_names,
+            joints,
+            surfaces,
+            slots,
+            fsm,
+            output,
+        })
+    }
+
+    /// The joints the controller expects, in the order of sensors and targets.
+    pub fn joint_names(&self) -> &[String] {
+        &self.joint_names
+    }
+
+    pub fn settings(&self) -> &ControllerSettings {
+        &self.settings
+    }
+
+    pub fn plan(&self) -> &LoadedPlan {
+        &self.plan
+    }
+
+    /// The last cycle's output.
+    pub fn output(&self) -> &CycleOutput {
+        &self.output
+    }
+
+    /// The estimator (base, kinematics at the estimate).
+    pub fn estimator(&self) -> &StateEstimator {
+        &self.estimator
+    }
+
+    /// The role of contact `k` of the current state at `t` (from the state's start).
+    fn role(&self, k: usize, c: &PlanContact, t: f64) -> ContactRole {
+        if self.fsm.is_added(k) {
+            return match self.fsm.trajectory(&c.name) {
+                Some(tr) if sample_trajectory(tr, t).active => ContactRole::Swing,
+                _ => ContactRole::Approach,
+            };
+        }
+        match (c.mode, c.normal_force.is_some()) {
+            (PlanContactMode::Sliding, _) => ContactRole::Sliding,
+            (PlanContactMode::Fixed, true) => ContactRole::Regulated,
+            (PlanContactMode::Fixed, false) => ContactRole::Held,
+        }
+    }
+
+    /// One control cycle on `sensors`; returns everything it did (reused buffer).
+    pub fn cycle(&mut self, sensors: &Sensors) -> &CycleOutput {
+        let t0 = Instant::now();
+        let time = sensors.time_s;
+        let dt = self.settings.control_period_s;
+        if sensors.joint_positions_rad.len() != self.joints.len()
+            || sensors.joint_positions_rad.iter().any(|v| !v.is_finite())
+        {
+            self.safety.trip(
+                time,
+                StopReason::Falling {
+                    detail: format!(
+                        "sensors: {} finite joint positions expected, got {}",
+                        self.joints.len(),
+                        sensors
+                            .joint_positions_rad
+                            .iter()
+                            .filter(|v| v.is_finite())
+                            .count()
+                    ),
+                },
+            );
+        }
+        if !self.started {
+            self.started = true;
+            self.fsm = PlanRunner::new(&self.plan.plan.states, time);
+            for (j, target) in self.targets.positions_rad.iter_mut().enumerate() {
+                *target = sensors.joint_positions_rad.get(j).copied().unwrap_or(0.0);
+            }
+        }
+
+        // 1. Estimator, anchored on the held contacts of the current state.
+        let state_index = self.fsm.current_index();
+        self.anchors.clear();
+        {
+            let state = self.fsm.current();
+            let t_state = self.fsm.time_in_state_s(time);
+            for (k, c) in state.contacts.iter().enumerate() {
+                if self.role(k, c, t_state) == ContactRole::Held {
+                    self.anchors.push(Anchor {
+                        patch_frame: self.surfaces[self.slots[state_index][k]].frame,
+                        pose_world_patch: c.pose_world_surface(),
+                    });
+                }
+            }
+        }
+        self.estimator.update(&self.model, sensors, &self.anchors);
+        for (slot, s) in self.surfaces.iter().enumerate() {
+            self.measured[slot] = s.sensor.as_ref().and_then(|(name, frame)| {
+                sensors
+                    .force_sensor(name)
+                    .filter(|r| {
+                        r.force_sensor_n
+                            .iter()
+                            .chain(&r.torque_sensor_nm)
+                            .all(|v| v.is_finite())
+                    })
+                    .map(|r| self.estimator.patch_wrench(s.frame, *frame, r))
+            });
+        }
+        if self.output.cycle == 0 && sensors.cycle == 0 {
+            self.initial_tilt_rad = self.estimator.base().tilt_rad;
+        }
+        let t1 = Instant::now();
+
+        // 2. Plan runner.
+        let status_before = self.fsm.status().clone();
+        {
+            let surfaces = &self.surfaces;
+            let measured = &self.measured;
+            self.fsm.update(time, |name| {
+                surfaces
+                    .iter()
+                    .position(|s| s.name == name)
+                    .and_then(|slot| measured[slot])
+                    .map(|w| w.force_local_n.z)
+            });
+        }
+        let fsm_status = self.fsm.status().clone();
+        let state_index = self.fsm.current_index();
+        let t_state = self.fsm.time_in_state_s(time);
+        if status_before == FsmStatus::Running && state_index != self.output.state_index {
+            for slot in 0..self.surfaces.len() {
+                self.safety.reset_slot(slot);
+            }
+        }
+        let t2 = Instant::now();
+
+        // 3. Friction estimation (eq. 40–42) on the sliding contacts, from their own sensor.
+        let state = &self.plan.plan.states[state_index];
+        for (k, c) in state.contacts.iter().enumerate() {
+            let slot = self.slots[state_index][k];
+            if c.mode != PlanContactMode::Sliding || self.fsm.is_added(k) {
+                continue;
+            }
+            let speed = self
+                .fsm
+                .trajectory(&c.name)
+                .map(|tr| {
+                    let s = sample_trajectory(tr, t_state);
+                    let n = s.pose_world_patch.rotation * Vector3::z();
+                    let v = s.linear_velocity_world_mps;
+                    (v - n * n.dot(&v)).norm()
+                })
+                .unwrap_or(0.0);
+            let est = self.friction[slot].get_or_insert_with(|| {
+                FrictionEstimator::new(
+                    c.friction,
+                    self.friction_gamma,
+                    self.settings.friction_min_normal_force_n,
+                    self.settings.friction_seed_with_first_measurement,
+                )
+            });
+            if let Some(w) = self.measured[slot] {
+                est.update(
+                    &w.force_local_n,
+                    speed > self.settings.friction_min_speed_mps,
+                );
+            }
+        }
+
+        // 4. The Chebyshev QP on the current contact set.
+        self.balance_members.clear();
+        self.balance_inputs.clear();
+        for (k, c) in state.contacts.iter().enumerate() {
+            let role = self.role(k, c, t_state);
+            if matches!(role, ContactRole::Swing | ContactRole::Approach) {
+                continue;
+            }
+            let slot = self.slots[state_index][k];
+            let (pose, velocity) = match (role, self.fsm.trajectory(&c.name)) {
+                (ContactRole::Sliding, Some(tr)) => {
+                    let s = sample_trajectory(tr, t_state);
+                    let v_local =
+                        s.pose_world_patch.rotation.inverse() * s.linear_velocity_world_mps;
+                    (s.pose_world_patch, Some(Vector2::new(v_local.x, v_local.y)))
+                }
+                (ContactRole::Sliding, None) => (c.pose_world_surface(), Some(Vector2::zeros())),
+                _ => (c.pose_world_surface(), None),
+            };
+            let friction = match (role, &self.friction[slot]) {
+                (ContactRole::Sliding, Some(e)) => e.estimate(),
+                _ => c.friction,
+            };
+            self.balance_members.push(k);
+            self.balance_inputs.push(BalanceContactInput {
+                pose_world_surface: pose,
+                friction,
+                regulated_normal_force_n: normal_force_target_n(c, t_state)
+                    .zip(c.normal_force.map(|n| n.tolerance_n)),
+                sliding_velocity_local_mps: velocity,
+            });
+        }
+        let com_plan = Point3::from(state.com_target_world_m);
+        let balance = self.balance.solve(
+            self.plan.plan.mass_kg,
+            self.plan.gravity_world_mps2,
+            &state.contacts,
+            &self.balance_members,
+            &self.slots[state_index],
+            &self.balance_inputs,
+            com_plan,
+        );
+        let (balance_status, radius, iterations, com_target) = match balance {
+            Ok(r) => (
+                r.status,
+                r.radius().unwrap_or(f64::NAN),
+                r.iterations,
+                r.solution
+                    .as_ref()
+                    .filter(|_| r.status != BalanceStatus::Infeasible)
+                    .map_or(com_plan.coords, |s| s.com_world_m.coords),
+            ),
+            Err(_) => (
+                BalanceStatus::SolverFailed(QpStatus::NumericalError),
+                f64::NAN,
+                0,
+                com_plan.coords,
+            ),
+        };
+        if fsm_status == FsmStatus::Running
+            && matches!(
+                balance_status,
+                BalanceStatus::Infeasible | BalanceStatus::SolverFailed(_)
+            )
+        {
+            self.safety.trip(
+                time,
+                StopReason::BalanceInfeasible {
+                    detail: format!(
+                        "state `{}`: Chebyshev QP {} (r = {radius:.5})",
+                        state.name,
+                        balance_status.as_str()
+                    ),
+                },
+            );
+        }
+        let desired = |k: usize| -> (Vector3<f64>, Vector3<f64>, bool) {
+            let r = self.balance.result();
+            match (
+                self.balance_members.iter().position(|&m| m == k),
+                r.solution.as_ref(),
+            ) {
+                (Some(i), Some(s)) => (
+                    s.contacts[i].force_local_n,
+                    s.contacts[i].torque_local_nm,
+                    true,
+                ),
+                (Some(_), None) => (Vector3::zeros(), Vector3::zeros(), true),
+                _ => (Vector3::zeros(), Vector3::zeros(), false),
+            }
+        };
+        self.desired.clear();
+        for k in 0..state.contacts.len() {
+            let d = desired(k);
+            self.desired.push(d);
+        }
+        let t3 = Instant::now();
+
+        // 5. Tasks and the whole-body QP.
+        let s = &self.settings;
+        self.wbc.begin(s.velocity_regularization);
+        let q = self.estimator.q();
+        for j in &self.joints {
+            let target = s.posture_gain_per_s * (self.half_sitting[j.q] - q[j.q]);
+            self.wbc.add_coordinate_task(j.v, target, s.posture_weight);
+        }
+        // CoM task: ċ* = K_c (c_Chebyshev − c).
+        com_jacobian(&self.model, self.estimator.data_mut(), &mut self.jac_com);
+        let com = self.estimator.com_world_m();
+        let com_velocity = (com_target - com) * s.com_gain_per_s;
+        self.wbc.add_task_rows(
+            &self.jac_com,
+            &[com_velocity.x, com_velocity.y, com_velocity.z],
+            &[s.com_weight; 3],
+        );
+        let mut reports: Vec<ContactReport> = Vec::with_capacity(state.contacts.len() + 1);
+        for (k, c) in state.contacts.iter().enumerate() {
+            let role = self.role(k, c, t_state);
+            let slot = self.slots[state_index][k];
+            let frame = self.surfaces[slot].frame;
+            let pose = self.estimator.data().pose_world_frame[frame.0];
+            let sample = self
+                .fsm
+                .trajectory(&c.name)
+                .map(|tr| sample_trajectory(tr, t_state));
+            let (goal, v_ff, w_ff) = match (role, sample) {
+                (ContactRole::Swing | ContactRole::Sliding, Some(sm)) => (
+                    sm.pose_world_patch,
+                    sm.linear_velocity_world_mps,
+                    sm.angular_velocity_world_radps,
+                ),
+                _ => (c.pose_world_surface(), Vector3::zeros(), Vector3::zeros()),
+            };
+            let (f_des, tau_des, in_balance) = self.desired[k];
+            let measured = self.measured[slot];
+            let f_target = normal_force_target_n(c, t_state).unwrap_or(if in_balance {
+                f_des.z
+            } else {
+                c.force_target_local_n[2]
+            });
+            frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
+            let e_pos = goal.translation.vector - pose.translation.vector;
+            let e_rot = (goal.rotation * pose.rotation.inverse()).scaled_axis();
+            let v_world = v_ff + e_pos * s.trajectory_gain_per_s;
+            let w_world = w_ff + e_rot * s.trajectory_gain_per_s;
+            if role == ContactRole::Held {
+                let g = s.fixed_contact_gain_per_s;
+                let rhs = [
+                    g * e_pos.x,
+                    g * e_pos.y,
+                    g * e_pos.z,
+                    g * e_rot.x,
+                    g * e_rot.y,
+                    g * e_rot.z,
+                ];
+                self.wbc.add_equality_rows(&self.jac, &rhs);
+            } else {
+                let r_inv = pose.rotation.inverse();
+                let v_local = r_inv * v_world;
+                let w_local = r_inv * w_world;
+                let mut target = [
+                    v_local.x, v_local.y, v_local.z, w_local.x, w_local.y, w_local.z,
+                ];
+                let mut weight = [s.trajectory_weight; 6];
+                if role != ContactRole::Swing {
+                    // Normal admittance: v_n = −K_f (f_d − f_m) along the patch z (into the
+                    // robot; pressing is −z). Samadi 2021 §IV, after Caron et al. 2019.
+                    let f_n = measured.map_or(0.0, |w| w.force_local_n.z);
+                    target[2] = -(s.force_admittance_mps_per_n * (f_target - f_n))
+                        .clamp(-s.max_admittance_speed_mps, s.max_admittance_speed_mps);
+                    weight[2] = s.admittance_weight;
+                    // CoP admittance: ω_x,y = −K_τ (τ_d − τ_m) once touching (more τ_x needs
+                    // more pressure at +y: turn the +y edge into the surface, ω_x < 0).
+                    if let Some(w) = measured.filter(|w| w.force_local_n.z > TOUCH_FORCE_N) {
+                        for axis in 0..2 {
+                            target[3 + axis] = -(s.torque_admittance_radps_per_nm
+                                * (tau_des[axis] - w.torque_local_nm[axis]))
+                                .clamp(
+                                    -s.max_admittance_angular_speed_radps,
+                                    s.max_admittance_angular_speed_radps,
+                                );
+                            weight[3 + axis] = s.admittance_weight;
+                        }
+                    }
+                }
+                for row in 0..6 {
+                    let (lin, ang) = (row < 3, row % 3);
+                    for col in 0..self.jac.ncols() {
+                        let v = if lin {
+                            Vector3::new(self.jac[(0, col)], self.jac[(1, col)], self.jac[(2, col)])
+                        } else {
+                            Vector3::new(self.jac[(3, col)], self.jac[(4, col)], self.jac[(5, col)])
+                        };
+                        self.jac_local[(row, col)] = (r_inv * v)[ang];
+                    }
+                }
+                self.wbc.add_task_rows(&self.jac_local, &target, &weight);
+            }
+            let slot_friction = self.friction[slot]
+                .as_ref()
+                .filter(|_| c.mode == PlanContactMode::Sliding);
+            reports.push(ContactReport {
+                name: c.name.clone(),
+                role,
+                in_balance,
+                desired_force_local_n: f_des,
+                desired_torque_local_nm: tau_des,
+                measured_force_local_n: measured.map(|w| w.force_local_n),
+                measured_torque_local_nm: measured.map(|w| w.torque_local_nm),
+                normal_force_target_n: (role != ContactRole::Held).then_some(f_target),
+                friction_estimate: slot_friction.map(|e| e.estimate()),
+                friction_plan: c.friction,
+                patch_position_desired_world_m: goal.translation.vector,
+                patch_position_actual_world_m: pose.translation.vector,
+            });
+        }
+        // Released contacts lift off along their normal over the first half of the state.
+        for c in self.fsm.removed() {
+            let Some(slot) = self.surfaces.iter().position(|s| s.name == c.name) else {
+                continue;
+            };
+            let frame = self.surfaces[slot].frame;
+            let pose = self.estimator.data().pose_world_frame[frame.0];
+            let start = c.pose_world_surface();
+            let normal = start.rotation * Vector3::z();
+            let half = 0.5 * state.duration_s;
+            let s_lift = (t_state / half).min(1.0);
+            let mut goal = start;
+            goal.translation.vector += normal * s.release_lift_m * s_lift;
+            let v_ff = if t_state < half {
+                normal * s.release_lift_m / half
+            } else {
+                Vector3::zeros()
+            };
+            frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
+            let v_world = v_ff
+                + (goal.translation.vector - pose.translation.vector) * s.trajectory_gain_per_s;
+            let w_world =
+                (goal.rotation * pose.rotation.inverse()).scaled_axis() * s.trajectory_gain_per_s;
+            let target = [
+                v_world.x, v_world.y, v_world.z, w_world.x, w_world.y, w_world.z,
+            ];
+            self.wbc
+                .add_task_rows(&self.jac, &target, &[s.trajectory_weight; 6]);
+            let measured = self.measured[slot];
+            reports.push(ContactReport {
+                name: c.name.clone(),
+                role: ContactRole::Released,
+                in_balance: false,
+                desired_force_local_n: Vector3::zeros(),
+                desired_torque_local_nm: Vector3::zeros(),
+                measured_force_local_n: measured.map(|w| w.force_local_n),
+                measured_torque_local_nm: measured.map(|w| w.torque_local_nm),
+                normal_force_target_n: None,
+                friction_estimate: None,
+                friction_plan: c.friction,
+                patch_position_desired_world_m: goal.translation.vector,
+                patch_position_actual_world_m: pose.translation.vector,
+            });
+        }
+        // Joint limits over one cycle and velocity limits, on the commanded targets.
+        for (j, slot) in self.joints.iter().enumerate() {
+            let q_ref = self.targets.positions_rad[j];
+            let m = s.position_limit_margin_rad;
+            let mut lo = ((slot.lower + m - q_ref) / dt).max(-slot.max_velocity);
+            let mut hi = ((slot.upper - m - q_ref) / dt).min(slot.max_velocity);
+            if lo > hi {
+                if q_ref < slot.lower + m {
+                    lo = hi;
+                } else {
+                    hi = lo;
+                }
+            }
+            self.wbc.set_bounds(slot.v, lo, hi);
+        }
+        let wbc_status = self.wbc.solve();
+        if fsm_status == FsmStatus::Running && wbc_status != QpStatus::Optimal {
+            self.safety.trip(
+                time,
+                StopReason::WholeBodyQpFailed {
+                    detail: format!("{wbc_status:?} in state `{}`", state.name),
+                },
+            );
+        }
+
+        // 6. Safety on the measurements.
+        if fsm_status == FsmStatus::Running {
+            self.check_safety(time, state_index, t_state, &com_target);
+        }
+        let state = &self.plan.plan.states[state_index];
+
+        // 7. Targets: integrate the commanded posture, or hold.
+        let hold = self.safety.stopped().is_some() || fsm_status != FsmStatus::Running;
+        if !hold {
+            let v = self.wbc.velocity();
+            for (j, slot) in self.joints.iter().enumerate() {
+                let next = self.targets.positions_rad[j] + v[slot.v] * dt;
+                self.targets.positions_rad[j] = next.clamp(slot.lower, slot.upper);
+            }
+        }
+        let t4 = Instant::now();
+
+        let status = if let Some((_, reason)) = self.safety.stopped() {
+            CycleStatus::SafetyStop(reason.clone())
+        } else {
+            match &fsm_status {
+                FsmStatus::Running => CycleStatus::Running,
+                FsmStatus::Completed => CycleStatus::Completed,
+                FsmStatus::Failed { state, reason } => CycleStatus::Failed {
+                    state: state.clone(),
+                    reason: reason.clone(),
+                },
+            }
+        };
+        let base = *self.estimator.base();
+        let o = &mut self.output;
+        o.cycle = sensors.cycle;
+        o.time_s = time;
+        o.state_index = state_index;
+        o.state_name.clone_from(&state.name);
+        o.state_kind = state.kind;
+        o.time_in_state_s = t_state;
+        o.state_progress = self.fsm.progress(time);
+        o.status = status;
+        o.com_measured_world_m = com;
+        o.com_target_world_m = com_target;
+        o.balance = BalanceReport {
+            status: balance_status,
+            radius,
+            iterations,
+        };
+        o.contacts = reports;
+        o.base_pose_world = base.pose_world_base;
+        o.base_anchor_residual_m = base.anchor_residual_m;
+        o.base_tilt_rad = base.tilt_rad;
+        o.whole_body_status = match wbc_status {
+            QpStatus::Optimal => "optimal",
+            QpStatus::Infeasible => "infeasible",
+            QpStatus::MaxIterations => "max_iterations",
+            QpStatus::NumericalError => "numerical_error",
+        };
+        o.targets
+            .positions_rad
+            .clone_from(&self.targets.positions_rad);
+        o.timings = StageTimings {
+            estimator_s: (t1 - t0).as_secs_f64(),
+            fsm_s: (t2 - t1).as_secs_f64(),
+            balance_s: (t3 - t2).as_secs_f64(),
+            whole_body_s: (t4 - t3).as_secs_f64(),
+            total_s: t0.elapsed().as_secs_f64(),
+        };
+        &self.output
+    }
+
+    /// Force bounds, regulated-force errors, friction below the plan's, falling.
+    fn check_safety(
+        &mut self,
+        time: f64,
+        state_index: usize,
+        t_state: f64,
+        com_target: &Vector3<f64>,
+    ) {
+        let s = &self.settings;
+        let state = &self.plan.plan.states[state_index];
+        for (k, c) in state.contacts.iter().enumerate() {
+            let slot = self.slots[state_index][k];
+            let Some(w) = self.measured[slot] else {
+                continue;
+            };
+            let f_n = w.force_local_n.z;
+            if let Some(max) = c.normal_force_bounds_n.and_then(|b| b.max) {
+                if f_n > max + s.force_bound_tolerance_n {
+                    self.safety.trip(
+                        time,
+                        StopReason::ForceOutOfBounds {
+                            contact: c.name.clone(),
+                            detail: format!("normal force {f_n:.1} N above the plan's {max} N"),
+                        },
+                    );
+                }
+            }
+            if self.fsm.is_added(k) {
+                continue;
+            }
+            if let (Some(target), Some(nf)) = (normal_force_target_n(c, t_state), c.normal_force) {
+                self.safety.check_force_error(
+                    time,
+                    slot,
+                    &c.name,
+                    f_n,
+                    target,
+                    nf.tolerance_n + s.force_error_margin_n,
+                    s.force_error_duration_s,
+                );
+            }
+            if c.mode == PlanContactMode::Sliding {
+                if let Some(e) = &self.friction[slot] {
+                    if e.samples() >= s.friction_min_samples
+                        && e.estimate() < c.friction * (1.0 - s.friction_safety_fraction)
+                    {
+                        self.safety.trip(
+                            time,
+                            StopReason::FrictionBelowPlan {
+                                contact: c.name.clone(),
+                                estimated: e.estimate(),
+                                planned: c.friction,
+                            },
+                        );
+                    }
+                }
+            }
+        }
+        let base = *self.estimator.base();
+        if (base.tilt_rad - self.initial_tilt_rad).abs() > s.max_base_tilt_rad {
+            self.safety.trip(
+                time,
+                StopReason::Falling {
+                    detail: format!(
+                        "base tilted {:.3} rad (limit {} rad from the start)",
+                        base.tilt_rad, s.max_base_tilt_rad
+                    ),
+                },
+            );
+        }
+        if base.anchor_residual_m > s.max_fixed_contact_residual_m {
+            self.safety.trip(
+                time,
+                StopReason::Falling {
+                    detail: format!(
+                        "a fixed contact is {:.3} m from its planned pose (slipped or tipped)",
+                        base.anchor_residual_m
+                    ),
+                },
+            );
+        }
+        let com_error = (self.estimator.com_world_m() - com_target).norm();
+        if com_error > s.max_com_error_m {
+            self.safety.trip(
+                time,
+                StopReason::Falling {
+                    detail: format!("CoM {com_error:.3} m from the Chebyshev CoM"),
+                },
+            );
+        }
+        self.safety.check_acceleration(
+            time,
+            base.acceleration_deviation_mps2,
+            s.max_base_acceleration_mps2,
+            s.fall_duration_s,
+        );
+    }
+}

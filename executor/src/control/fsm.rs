@@ -1,0 +1,418 @@
+//! The plan runner: executes the plan's states in order, evaluates their completion conditions,
+//! interpolates their trajectories and force ramps, and reports the current state and progress.
+
+use nalgebra::{Isometry3, Vector3};
+
+use planner::plan::{pose_from_file, Completion, PlanContact, PlanState, StateKind, Trajectory};
+
+/// Where the plan stands after a cycle.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FsmStatus {
+    /// A state is running.
+    Running,
+    /// Every state completed.
+    Completed,
+    /// A completion condition timed out.
+    Failed { state: String, reason: String },
+}
+
+/// A trajectory evaluated at one instant: pose and velocity of the patch, world frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrajectorySample {
+    pub pose_world_patch: Isometry3<f64>,
+    pub linear_velocity_world_mps: Vector3<f64>,
+    pub angular_velocity_world_radps: Vector3<f64>,
+    /// Before the trajectory's last waypoint (after it the pose is held, velocity zero).
+    pub active: bool,
+}
+
+/// Pose and velocity of `t` at `time_s` from the start of its state: linear between waypoints
+/// (positions and `[roll, pitch, yaw]`, as `planner validate` samples them), the segment's
+/// constant velocity inside it; the last pose, at rest, after the last waypoint.
+pub fn sample_trajectory(t: &Trajectory, time_s: f64) -> TrajectorySample {
+    let w = &t.waypoints;
+    // A loaded plan has ≥ 2 waypoints with increasing times; a shorter one is held.
+    if w.len() < 2 {
+        let (p, rpy) = w
+            .first()
+            .map(|w| (w.position_world_m, w.rpy_world_rad))
+            .unwrap_or_default();
+        return TrajectorySample {
+            pose_world_patch: pose_from_file(p, rpy),
+            linear_velocity_world_mps: Vector3::zeros(),
+            angular_velocity_world_radps: Vector3::zeros(),
+            active: false,
+        };
+    }
+    let last = w.len() - 1;
+    let active = time_s < w[last].time_s;
+    let k = (0..last)
+        .find(|&k| time_s < w[k + 1].time_s)
+        .unwrap_or(last - 1);
+    let (a, b) = (&w[k], &w[k + 1]);
+    let dt = b.time_s - a.time_s;
+    let s = if dt > 0.0 {
+        ((time_s - a.time_s) / dt).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    let lerp = |x: [f64; 3], y: [f64; 3]| [0, 1, 2].map(|i| x[i] + (y[i] - x[i]) * s);
+    let pose = pose_from_file(
+        lerp(a.position_world_m, b.position_world_m),
+        lerp(a.rpy_world_rad, b.rpy_world_rad),
+    );
+    let (v, w_ang) = if active && dt > 0.0 {
+        let ra = pose_from_file(a.position_world_m, a.rpy_world_rad).rotation;
+        let rb = pose_from_file(b.position_world_m, b.rpy_world_rad).rotation;
+        (
+            (Vector3::from(b.position_world_m) - Vector3::from(a.position_world_m)) / dt,
+            (rb * ra.inverse()).scaled_axis() / dt,
+        )
+    } else {
+        (Vector3::zeros(), Vector3::zeros())
+    };
+    TrajectorySample {
+        pose_world_patch: pose,
+        linear_velocity_world_mps: v,
+        angular_velocity_world_radps: w_ang,
+        active,
+    }
+}
+
+/// The regulated normal force of `c` at `time_s` from the start of its state (linear ramp from
+/// `from_n` over `ramp_duration_s`, then held), N; `None` when the force is not regulated.
+pub fn normal_force_target_n(c: &PlanContact, time_s: f64) -> Option<f64> {
+    c.normal_force.as_ref().map(|t| {
+        if t.ramp_duration_s <= 0.0 || time_s >= t.ramp_duration_s {
+            t.target_n
+        } else {
+            t.start_n() + (t.target_n - t.start_n()) * (time_s / t.ramp_duration_s).max(0.0)
+        }
+    })
+}
+
+/// What the runner knows about each state beyond the plan: which contacts it adds and removes.
+#[derive(Clone, Debug)]
+struct StateInfo {
+    /// Indices in the state's `contacts` of the contacts it adds (absent from the previous state).
+    added: Vec<usize>,
+    /// Contacts of the previous state absent from this one.
+    removed: Vec<PlanContact>,
+}
+
+/// Runs the states of a plan in order (Samadi 2021, §IV: "for each scenario, a finite state
+/// machine"). Time is injected: [`PlanRunner::update`] takes the cycle's time.
+#[derive(Clone, Debug)]
+pub struct PlanRunner {
+    states: Vec<PlanState>,
+    info: Vec<StateInfo>,
+    current: usize,
+    state_start_s: f64,
+    status: FsmStatus,
+}
+
+impl PlanRunner {
+    /// A runner at the start of the first state, which starts at `start_time_s`.
+    pub fn new(states: &[PlanState], start_time_s: f64) -> Self {
+        let info = states
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let prev = i.checked_sub(1).map(|p| &states[p]);
+                let added = s
+                    .contacts
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| {
+                        prev.is_some_and(|p| !p.contacts.iter().any(|pc| pc.name == c.name))
+                    })
+                    .map(|(k, _)| k)
+                    .collect();
+                let removed = prev
+                    .map(|p| {
+                        p.contacts
+                            .iter()
+                            .filter(|pc| !s.contacts.iter().any(|c| c.name == pc.name))
+                            .cloned()
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                StateInfo { added, removed }
+            })
+            .collect();
+        let status = if states.is_empty() {
+            FsmStatus::Completed
+        } else {
+            FsmStatus::Running
+        };
+        Self {
+            states: states.to_vec(),
+            info,
+            current: 0,
+            state_start_s: start_time_s,
+            status,
+        }
+    }
+
+    pub fn status(&self) -> &FsmStatus {
+        &self.status
+    }
+
+    /// Index of the current state (the last one once completed).
+    pub fn current_index(&self) -> usize {
+        self.current.min(self.states.len().saturating_sub(1))
+    }
+
+    /// The current state (the last one once completed).
+    pub fn current(&self) -> &PlanState {
+        &self.states[self.current_index()]
+    }
+
+    pub fn states(&self) -> &[PlanState] {
+        &self.states
+    }
+
+    /// Time since the current state started, s.
+    pub fn time_in_state_s(&self, time_s: f64) -> f64 {
+        (time_s - self.state_start_s).max(0.0)
+    }
+
+    /// Elapsed fraction of the current state's nominal duration, in [0, 1].
+    pub fn progress(&self, time_s: f64) -> f64 {
+        (self.time_in_state_s(time_s) / self.current().duration_s).clamp(0.0, 1.0)
+    }
+
+    /// Whether contact `k` of the current state is one it adds (in an `add_contact` state, not
+    /// established before the state completes).
+    pub fn is_added(&self, k: usize) -> bool {
+        self.info[self.current_index()].added.contains(&k)
+    }
+
+    /// The contacts the current state removes (from the previous state's set).
+    pub fn removed(&self) -> &[PlanContact] {
+        &self.info[self.current_index()].removed
+    }
+
+    /// The current state's trajectory for `contact`, if any.
+    pub fn trajectory(&self, contact: &str) -> Option<&Trajectory> {
+        self.current()
+            .trajectories
+            .iter()
+            .find(|t| t.contact == contact)
+    }
+
+    /// Evaluates the current state's completion conditions at `time_s` with the measured normal
+    /// forces (`normal_force_n(contact)`, N; `None` when unknown) and moves to the next state
+    /// when they all hold. A `normal_force_reached` condition that still fails after its
+    /// `timeout_s` fails the plan.
+    pub fn update(
+        &mut self,
+        time_s: f64,
+        normal_force_n: impl Fn(&str) -> Option<f64>,
+    ) -> &FsmStatus {
+        if self.status != FsmStatus::Running {
+            return &self.status;
+        }
+        let state = &self.states[self.current];
+        let t = self.time_in_state_s(time_s);
+        let mut done = true;
+        for c in &state.completion {
+            match c {
+                Completion::TimeElapsed => done &= t >= state.duration_s,
+                Completion::NormalForceReached {
+                    contact,
+                    target_n,
+                    tolerance_n,
+                    timeout_s,
+                } => {
+                    let reached = normal_force_n(contact)
+                        .is_some_and(|f| (f - target_n).abs() <= *tolerance_n);
+                    if !reached && t > *timeout_s {
+                        let measured = normal_force_n(contact)
+                            .map_or("no measurement".to_owned(), |f| format!("{f:.2} N"));
+                        self.status = FsmStatus::Failed {
+                            state: state.name.clone(),
+                            reason: format!(
+                                "timeout: {contact} did not reach {target_n} ± {tolerance_n} N \
+                                 within {timeout_s} s ({measured})"
+                            ),
+                        };
+                        return &self.status;
+                    }
+                    done &= reached;
+                }
+            }
+        }
+        if done {
+            if self.current + 1 < self.states.len() {
+                self.current += 1;
+                self.state_start_s = time_s;
+            } else {
+                self.status = FsmStatus::Completed;
+            }
+        }
+        &self.status
+    }
+
+    /// The kind of the current state.
+    pub fn kind(&self) -> StateKind {
+        self.current().kind
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use planner::plan::{MotionLimits, NormalForceTarget, Waypoint};
+
+    fn example() -> planner::plan::LoadedPlan {
+        let text = include_str!("../../../planner/src/plan/testdata/example.plan.json");
+        planner::plan::parse_plan_json(text, std::path::Path::new("example.plan.json"))
+            .expect("the example plan loads")
+    }
+
+    #[test]
+    fn states_run_in_order_on_time_and_force() {
+        let plan = example().plan;
+        let mut fsm = PlanRunner::new(&plan.states, 0.0);
+        assert_eq!(fsm.current().name, "stand");
+        // `stand` is time_elapsed (1 s).
+        fsm.update(0.5, |_| None);
+        assert_eq!(fsm.current_index(), 0);
+        assert!((fsm.progress(0.5) - 0.5).abs() < 1e-12);
+        fsm.update(1.0, |_| None);
+        assert_eq!(fsm.current().name, "right_hand_to_board");
+        // The hand is added by this state.
+        let k = fsm
+            .current()
+            .contacts
+            .iter()
+            .position(|c| c.name == "RightHandPad")
+            .unwrap();
+        assert!(fsm.is_added(k) && !fsm.is_added(0));
+        // Normal force not reached: running, then reached at 3 s into the state.
+        fsm.update(2.0, |c| (c == "RightHandPad").then_some(2.0));
+        assert_eq!(fsm.current_index(), 1);
+        fsm.update(4.0, |c| (c == "RightHandPad").then_some(9.2));
+        assert_eq!(fsm.current().name, "press_right_hand");
+        // time_elapsed AND force: the force alone is not enough.
+        fsm.update(4.5, |_| Some(15.0));
+        assert_eq!(fsm.current().name, "press_right_hand");
+        fsm.update(6.0, |_| Some(15.0));
+        assert_eq!(fsm.current().name, "right_hand_to_sliding");
+    }
+
+    #[test]
+    fn a_force_never_reached_times_out() {
+        let plan = example().plan;
+        let mut fsm = PlanRunner::new(&plan.states, 0.0);
+        fsm.update(1.0, |_| None);
+        // timeout_s = 5 s: still running at 5 s into the state, failed after.
+        fsm.update(6.0, |_| Some(3.0));
+        assert_eq!(fsm.status(), &FsmStatus::Running);
+        match fsm.update(6.01, |_| Some(3.0)) {
+            FsmStatus::Failed { state, reason } => {
+                assert_eq!(state, "right_hand_to_board");
+                assert!(
+                    reason.contains("RightHandPad") && reason.contains("3.00 N"),
+                    "{reason}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_whole_example_completes_and_reports_removed_contacts() {
+        let plan = example().plan;
+        let mut fsm = PlanRunner::new(&plan.states, 0.0);
+        let mut t = 0.0;
+        let mut saw_removed = false;
+        while fsm.status() == &FsmStatus::Running && t < 100.0 {
+            t += 0.005;
+            // Report every regulated force at its target.
+            let targets: Vec<(String, f64)> = fsm
+                .current()
+                .completion
+                .iter()
+                .filter_map(|c| match c {
+                    Completion::NormalForceReached {
+                        contact, target_n, ..
+                    } => Some((contact.clone(), *target_n)),
+                    _ => None,
+                })
+                .collect();
+            fsm.update(t, |c| targets.iter().find(|(n, _)| n == c).map(|(_, f)| *f));
+            if fsm.kind() == StateKind::RemoveContact {
+                saw_removed |= fsm.removed().iter().any(|c| c.name == "RightHandPad");
+            }
+        }
+        assert_eq!(fsm.status(), &FsmStatus::Completed);
+        assert!(saw_removed);
+        // Sum of the durations: 1 + 4(force at once) ... at least the time_elapsed states.
+        let min: f64 = plan
+            .states
+            .iter()
+            .filter(|s| s.completion.contains(&Completion::TimeElapsed))
+            .map(|s| s.duration_s)
+            .sum();
+        assert!(t >= min - 0.01, "{t} < {min}");
+    }
+
+    #[test]
+    fn trajectories_interpolate_and_ramps_ramp() {
+        let traj = Trajectory {
+            contact: "X".into(),
+            limits: MotionLimits {
+                max_velocity_mps: 1.0,
+                max_acceleration_mps2: 1.0,
+                max_jerk_mps3: 1.0,
+            },
+            waypoints: vec![
+                Waypoint {
+                    time_s: 0.0,
+                    position_world_m: [0.0, 0.0, 0.0],
+                    rpy_world_rad: [0.0, 0.0, 0.0],
+                },
+                Waypoint {
+                    time_s: 2.0,
+                    position_world_m: [0.2, 0.0, -0.1],
+                    rpy_world_rad: [0.0, 0.0, 0.4],
+                },
+            ],
+        };
+        let s = sample_trajectory(&traj, 0.5);
+        assert!(s.active);
+        assert!(
+            (s.pose_world_patch.translation.vector - Vector3::new(0.05, 0.0, -0.025)).norm()
+                < 1e-12
+        );
+        assert!((s.linear_velocity_world_mps - Vector3::new(0.1, 0.0, -0.05)).norm() < 1e-12);
+        assert!((s.angular_velocity_world_radps - Vector3::new(0.0, 0.0, 0.2)).norm() < 1e-12);
+        // Finite difference of the pose agrees with the velocity.
+        let a = sample_trajectory(&traj, 0.7).pose_world_patch;
+        let b = sample_trajectory(&traj, 0.7 + 1e-6).pose_world_patch;
+        assert!(
+            ((b.translation.vector - a.translation.vector) / 1e-6 - s.linear_velocity_world_mps)
+                .norm()
+                < 1e-6
+        );
+        let end = sample_trajectory(&traj, 3.0);
+        assert!(!end.active && end.linear_velocity_world_mps == Vector3::zeros());
+        assert!(
+            (end.pose_world_patch.translation.vector - Vector3::new(0.2, 0.0, -0.1)).norm() < 1e-12
+        );
+
+        let mut c = example().plan.states[0].contacts[0].clone();
+        assert_eq!(normal_force_target_n(&c, 1.0), None);
+        c.normal_force = Some(NormalForceTarget {
+            target_n: 15.0,
+            from_n: Some(10.0),
+            ramp_duration_s: 2.0,
+            tolerance_n: 1.0,
+        });
+        assert_eq!(normal_force_target_n(&c, 0.0), Some(10.0));
+        assert_eq!(normal_force_target_n(&c, 1.0), Some(12.5));
+        assert_eq!(normal_force_target_n(&c, 5.0), Some(15.0));
+    }
+}

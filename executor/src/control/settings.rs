@@ -1,0 +1,230 @@
+//! The controller's documented settings: gains, weights, thresholds, with defaults and validation.
+
+use super::error::ControlError;
+
+/// Every gain, weight and threshold of the controller (SI units, in the names).
+///
+/// The paper (Samadi 2021, §IV) gives no gains for its admittance and whole-body tasks (it
+/// cites Caron et al. 2019, its ref. [25]); the defaults here are ours, chosen for a 5 ms
+/// cycle. The admittance loop `v = K (f_d − f_m)` against a contact of stiffness `k` is a
+/// discrete integrator with pole `1 − K k dt`: it is stable for `K k dt < 2` and critically
+/// fast at `K k dt = 1`, so `K` must be matched to the contact's stiffness as seen through the
+/// joint servos: with the default `K_f = 0.002 m/(s·N)` at 5 ms the loop is critically fast at
+/// `k = 10⁵ N/m` and unstable beyond `2·10⁵ N/m`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControllerSettings {
+    /// The control period `dt`, s (5 ms on HRP-4); [`run`](super::run) checks it against the
+    /// backend's.
+    pub control_period_s: f64,
+    /// Normal-force admittance `K_f`: contact-surface velocity along the normal per newton of
+    /// force error, m/(s·N).
+    pub force_admittance_mps_per_n: f64,
+    /// CoP admittance `K_τ`: patch angular velocity about its tangent axes per N·m of torque
+    /// error, rad/(s·N·m).
+    pub torque_admittance_radps_per_nm: f64,
+    /// Largest admittance velocity along the normal (the guarded approach speed), m/s.
+    pub max_admittance_speed_mps: f64,
+    /// Largest admittance angular velocity, rad/s.
+    pub max_admittance_angular_speed_radps: f64,
+    /// CoM task gain `K_c` of `ċ* = K_c (c_Chebyshev − c)`, 1/s.
+    pub com_gain_per_s: f64,
+    /// Position and orientation feedback gain of trajectory and hold tasks, 1/s.
+    pub trajectory_gain_per_s: f64,
+    /// Feedback gain that keeps fixed contacts on their planned poses (equality rows), 1/s.
+    pub fixed_contact_gain_per_s: f64,
+    /// Posture task gain towards half-sitting, 1/s.
+    pub posture_gain_per_s: f64,
+    /// Task weights (dimensionless; residuals in m/s and rad/s).
+    pub com_weight: f64,
+    pub trajectory_weight: f64,
+    pub admittance_weight: f64,
+    pub posture_weight: f64,
+    /// Regularisation `λ ‖v‖²` of every velocity (keeps the QP strictly convex).
+    pub velocity_regularization: f64,
+    /// Fraction of each joint's URDF velocity limit the controller may use.
+    pub velocity_limit_fraction: f64,
+    /// Distance kept from the joint position limits, rad.
+    pub position_limit_margin_rad: f64,
+    /// Friction estimation (Samadi 2021, eq. 40–41) runs above this normal force, N (0.5 N in
+    /// the reference controller).
+    pub friction_min_normal_force_n: f64,
+    /// ... and while the contact slides faster than this (planned speed), m/s.
+    pub friction_min_speed_mps: f64,
+    /// Time constant of the friction low-pass, s: `γ = exp(−dt / τ)` (γ = 0.999 at 5 ms is the
+    /// reference controller's τ ≈ 5 s).
+    pub friction_time_constant_s: f64,
+    /// Start the friction filter from its first valid measurement instead of the plan's μ.
+    pub friction_seed_with_first_measurement: bool,
+    /// Safety: a sliding contact's friction estimate more than this fraction below the plan's μ
+    /// (after `friction_min_samples` valid measurements) stops the motion.
+    pub friction_safety_fraction: f64,
+    pub friction_min_samples: usize,
+    /// Safety: a regulated normal force further than this from its target, N, for longer than
+    /// `force_error_duration_s`, stops the motion (the plan's tolerance is added to it).
+    pub force_error_margin_n: f64,
+    pub force_error_duration_s: f64,
+    /// Safety: a normal force above its plan bound by more than this, N.
+    pub force_bound_tolerance_n: f64,
+    /// Safety: the base tilted further than this from its initial tilt, rad.
+    pub max_base_tilt_rad: f64,
+    /// Safety: the accelerometer's specific force further than this from gravity, m/s², for
+    /// longer than `fall_duration_s` (free fall reads zero).
+    pub max_base_acceleration_mps2: f64,
+    pub fall_duration_s: f64,
+    /// Safety: a fixed contact further than this from its planned pose after the base fit, m
+    /// (the contact slipped or tipped).
+    pub max_fixed_contact_residual_m: f64,
+    /// Safety: the measured CoM further than this from the Chebyshev CoM, m.
+    pub max_com_error_m: f64,
+    /// Lift-off of a removed contact's limb along its surface normal, m.
+    pub release_lift_m: f64,
+}
+
+impl Default for ControllerSettings {
+    fn default() -> Self {
+        Self {
+            control_period_s: 0.005,
+            force_admittance_mps_per_n: 0.002,
+            torque_admittance_radps_per_nm: 0.05,
+            max_admittance_speed_mps: 0.05,
+            max_admittance_angular_speed_radps: 0.3,
+            com_gain_per_s: 2.0,
+            trajectory_gain_per_s: 10.0,
+            fixed_contact_gain_per_s: 2.0,
+            posture_gain_per_s: 1.0,
+            com_weight: 100.0,
+            trajectory_weight: 100.0,
+            admittance_weight: 100.0,
+            posture_weight: 0.1,
+            velocity_regularization: 1e-3,
+            velocity_limit_fraction: 0.8,
+            position_limit_margin_rad: 0.01,
+            friction_min_normal_force_n: 0.5,
+            friction_min_speed_mps: 0.005,
+            friction_time_constant_s: 1.0,
+            friction_seed_with_first_measurement: true,
+            friction_safety_fraction: 0.15,
+            friction_min_samples: 100,
+            force_error_margin_n: 10.0,
+            force_error_duration_s: 0.25,
+            force_bound_tolerance_n: 20.0,
+            max_base_tilt_rad: 0.35,
+            max_base_acceleration_mps2: 6.0,
+            fall_duration_s: 0.05,
+            max_fixed_contact_residual_m: 0.03,
+            max_com_error_m: 0.08,
+            release_lift_m: 0.02,
+        }
+    }
+}
+
+impl ControllerSettings {
+    /// Checks every field; the error names it.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        let positive = [
+            ("control_period_s", self.control_period_s),
+            (
+                "force_admittance_mps_per_n",
+                self.force_admittance_mps_per_n,
+            ),
+            (
+                "torque_admittance_radps_per_nm",
+                self.torque_admittance_radps_per_nm,
+            ),
+            ("max_admittance_speed_mps", self.max_admittance_speed_mps),
+            (
+                "max_admittance_angular_speed_radps",
+                self.max_admittance_angular_speed_radps,
+            ),
+            ("com_gain_per_s", self.com_gain_per_s),
+            ("trajectory_gain_per_s", self.trajectory_gain_per_s),
+            ("fixed_contact_gain_per_s", self.fixed_contact_gain_per_s),
+            ("posture_gain_per_s", self.posture_gain_per_s),
+            ("com_weight", self.com_weight),
+            ("trajectory_weight", self.trajectory_weight),
+            ("admittance_weight", self.admittance_weight),
+            ("posture_weight", self.posture_weight),
+            ("velocity_regularization", self.velocity_regularization),
+            ("velocity_limit_fraction", self.velocity_limit_fraction),
+            ("friction_time_constant_s", self.friction_time_constant_s),
+            ("friction_safety_fraction", self.friction_safety_fraction),
+            ("force_error_margin_n", self.force_error_margin_n),
+            ("force_bound_tolerance_n", self.force_bound_tolerance_n),
+            ("max_base_tilt_rad", self.max_base_tilt_rad),
+            (
+                "max_base_acceleration_mps2",
+                self.max_base_acceleration_mps2,
+            ),
+            (
+                "max_fixed_contact_residual_m",
+                self.max_fixed_contact_residual_m,
+            ),
+            ("max_com_error_m", self.max_com_error_m),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ControlError::invalid(
+                    field,
+                    format!("must be finite and > 0, got {v}"),
+                ));
+            }
+        }
+        let non_negative = [
+            ("position_limit_margin_rad", self.position_limit_margin_rad),
+            (
+                "friction_min_normal_force_n",
+                self.friction_min_normal_force_n,
+            ),
+            ("friction_min_speed_mps", self.friction_min_speed_mps),
+            ("force_error_duration_s", self.force_error_duration_s),
+            ("fall_duration_s", self.fall_duration_s),
+            ("release_lift_m", self.release_lift_m),
+        ];
+        for (field, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ControlError::invalid(
+                    field,
+                    format!("must be finite and ≥ 0, got {v}"),
+                ));
+            }
+        }
+        if self.velocity_limit_fraction > 1.0 {
+            return Err(ControlError::invalid(
+                "velocity_limit_fraction",
+                format!("must be ≤ 1, got {}", self.velocity_limit_fraction),
+            ));
+        }
+        if self.friction_safety_fraction >= 1.0 {
+            return Err(ControlError::invalid(
+                "friction_safety_fraction",
+                format!("must be < 1, got {}", self.friction_safety_fraction),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_bad_values_are_named() {
+        assert!(ControllerSettings::default().validate().is_ok());
+        let bad = ControllerSettings {
+            com_gain_per_s: -1.0,
+            ..Default::default()
+        };
+        match bad.validate() {
+            Err(ControlError::Invalid { field, .. }) => assert_eq!(field, "com_gain_per_s"),
+            other => panic!("{other:?}"),
+        }
+        let bad = ControllerSettings {
+            release_lift_m: f64::NAN,
+            ..Default::default()
+        };
+        assert!(
+            matches!(bad.validate(), Err(ControlError::Invalid { field, .. }) if field == "release_lift_m")
+        );
+    }
+}
