@@ -74,6 +74,16 @@ pub struct Controller {
     anchors: Vec<Anchor>,
     balance_members: Vec<usize>,
     balance_inputs: Vec<BalanceContactInput>,
+    /// Per surface slot: the offset `(position, rotation vector, duration)` between the patch
+    /// and its trajectory's start when the state began, faded out over the trajectory.
+    offsets: Vec<Option<(Vector3<f64>, Vector3<f64>, f64)>>,
+    /// Per surface slot: the pose a free limb (no contact in the state) holds, taken when the
+    /// state began.
+    free_hold: Vec<Option<Isometry3<f64>>>,
+    /// Per surface slot: the admittance's reference height along the goal's normal, m.
+    normal_ref_m: Vec<Option<f64>>,
+    /// The state whose entry offsets were taken.
+    entered: Option<usize>,
     /// Desired (force, torque, in balance) per contact of the current state.
     desired: Vec<(Vector3<f64>, Vector3<f64>, bool)>,
     output: CycleOutput,
@@ -223,6 +233,10 @@ impl Controller {
             balance_members: Vec::with_capacity(n_surfaces),
             balance_inputs: Vec::with_capacity(n_surfaces),
             desired: Vec::with_capacity(n_surfaces),
+            offsets: vec![None; n_surfaces],
+            free_hold: vec![None; n_surfaces],
+            normal_ref_m: vec![None; n_surfaces],
+            entered: None,
             model: model.clone(),
             plan,
             settings,
@@ -357,6 +371,34 @@ impl Controller {
         if status_before == FsmStatus::Running && state_index != self.output.state_index {
             for slot in 0..self.surfaces.len() {
                 self.safety.reset_slot(slot);
+            }
+        }
+        if self.entered != Some(state_index) {
+            self.entered = Some(state_index);
+            self.offsets.iter_mut().for_each(|o| *o = None);
+            self.normal_ref_m.iter_mut().for_each(|o| *o = None);
+            let state = &self.plan.plan.states[state_index];
+            for (slot, surface) in self.surfaces.iter().enumerate() {
+                let in_state = self.slots[state_index].contains(&slot);
+                let released = self.fsm.removed().iter().any(|c| c.name == surface.name);
+                self.free_hold[slot] = (!in_state && !released)
+                    .then(|| self.estimator.data().pose_world_frame[surface.frame.0]);
+            }
+            for tr in &state.trajectories {
+                let Some(k) = state.contacts.iter().position(|c| c.name == tr.contact) else {
+                    continue;
+                };
+                let slot = self.slots[state_index][k];
+                let start = sample_trajectory(tr, 0.0).pose_world_patch;
+                let actual = self.estimator.data().pose_world_frame[self.surfaces[slot].frame.0];
+                let duration = tr.waypoints.last().map_or(0.0, |w| w.time_s);
+                if duration > 0.0 {
+                    self.offsets[slot] = Some((
+                        actual.translation.vector - start.translation.vector,
+                        (actual.rotation * start.rotation.inverse()).scaled_axis(),
+                        duration,
+                    ));
+                }
             }
         }
         let t2 = Instant::now();
@@ -520,11 +562,9 @@ impl Controller {
                 .trajectory(&c.name)
                 .map(|tr| sample_trajectory(tr, t_state));
             let (goal, v_ff, w_ff) = match (role, sample) {
-                (ContactRole::Swing | ContactRole::Sliding, Some(sm)) => (
-                    sm.pose_world_patch,
-                    sm.linear_velocity_world_mps,
-                    sm.angular_velocity_world_radps,
-                ),
+                (ContactRole::Swing | ContactRole::Sliding, Some(sm)) => {
+                    blend(sm, self.offsets[slot], t_state)
+                }
                 _ => (c.pose_world_surface(), Vector3::zeros(), Vector3::zeros()),
             };
             let (f_des, tau_des, in_balance) = self.desired[k];
@@ -537,8 +577,11 @@ impl Controller {
             frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
             let e_pos = goal.translation.vector - pose.translation.vector;
             let e_rot = (goal.rotation * pose.rotation.inverse()).scaled_axis();
-            let v_world = v_ff + e_pos * s.trajectory_gain_per_s;
-            let w_world = w_ff + e_rot * s.trajectory_gain_per_s;
+            let v_world = v_ff
+                + (e_pos * s.trajectory_gain_per_s).cap_magnitude(s.max_tracking_speed_mps);
+            let w_world = w_ff
+                + (e_rot * s.trajectory_gain_per_s)
+                    .cap_magnitude(s.max_tracking_angular_speed_radps);
             if role == ContactRole::Held {
                 let g = s.fixed_contact_gain_per_s;
                 let rhs = [
@@ -561,9 +604,24 @@ impl Controller {
                 if role != ContactRole::Swing {
                     // Normal admittance: v_n = −K_f (f_d − f_m) along the patch z (into the
                     // robot; pressing is −z). Samadi 2021 §IV, after Caron et al. 2019.
+                    //
+                    // As in mc_rtc's admittance task, the admittance velocity moves a reference
+                    // height `h_ref` of the patch along the goal's normal, and the task tracks
+                    // it: `v_n* = v_adm + K (h_ref − h)`. The reference keeps moving until the
+                    // force error is zero, so the competing tasks (posture, CoM) cannot leave a
+                    // steady-state force error as a pure velocity task would.
                     let f_n = measured.map_or(0.0, |w| w.force_local_n.z);
-                    target[2] = -(s.force_admittance_mps_per_n * (f_target - f_n))
+                    let v_adm = -(s.force_admittance_mps_per_n * (f_target - f_n))
                         .clamp(-s.max_admittance_speed_mps, s.max_admittance_speed_mps);
+                    let normal = goal.rotation * Vector3::z();
+                    let height = normal.dot(&(pose.translation.vector - goal.translation.vector));
+                    let h_ref = self.normal_ref_m[slot].get_or_insert(height);
+                    *h_ref += v_adm * dt;
+                    // Anti-windup: the reference stays within a step of the patch.
+                    *h_ref = h_ref.clamp(height - 0.01, height + 0.01);
+                    let track = (*h_ref - height) * s.trajectory_gain_per_s;
+                    // The local z row: the patch normal is the goal's to within the tilt.
+                    target[2] = v_adm + track;
                     weight[2] = s.admittance_weight;
                     // CoP admittance: ω_x,y = −K_τ (τ_d − τ_m) once touching (more τ_x needs
                     // more pressure at +y: turn the +y edge into the surface, ω_x < 0).
@@ -653,6 +711,23 @@ impl Controller {
                 patch_position_desired_world_m: goal.translation.vector,
                 patch_position_actual_world_m: pose.translation.vector,
             });
+        }
+        // Free limbs hold where they were when the state began.
+        for (slot, hold) in self.free_hold.iter().enumerate() {
+            let Some(goal) = hold else { continue };
+            let frame = self.surfaces[slot].frame;
+            let pose = self.estimator.data().pose_world_frame[frame.0];
+            frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
+            let v = ((goal.translation.vector - pose.translation.vector) * s.trajectory_gain_per_s)
+                .cap_magnitude(s.max_tracking_speed_mps);
+            let w = ((goal.rotation * pose.rotation.inverse()).scaled_axis()
+                * s.trajectory_gain_per_s)
+                .cap_magnitude(s.max_tracking_angular_speed_radps);
+            self.wbc.add_task_rows(
+                &self.jac,
+                &[v.x, v.y, v.z, w.x, w.y, w.z],
+                &[s.free_limb_weight; 6],
+            );
         }
         // Joint limits over one cycle and velocity limits, on the commanded targets.
         for (j, slot) in self.joints.iter().enumerate() {
@@ -845,4 +920,27 @@ impl Controller {
             s.fall_duration_s,
         );
     }
+}
+
+/// A trajectory sample with the state-entry offset faded out: `goal = traj(t) + (1 − σ) Δ`,
+/// `σ(u) = 3u² − 2u³` over the trajectory's duration, so the motion starts where the patch was
+/// and ends where the plan puts it; the feed-forward includes `−σ' Δ / T`.
+fn blend(
+    sample: super::fsm::TrajectorySample,
+    offset: Option<(Vector3<f64>, Vector3<f64>, f64)>,
+    t: f64,
+) -> (Isometry3<f64>, Vector3<f64>, Vector3<f64>) {
+    let mut goal = sample.pose_world_patch;
+    let mut v = sample.linear_velocity_world_mps;
+    let mut w = sample.angular_velocity_world_radps;
+    if let Some((dp, dr, duration)) = offset {
+        let u = (t / duration).clamp(0.0, 1.0);
+        let fade = 1.0 - (3.0 * u * u - 2.0 * u * u * u);
+        let rate = if u < 1.0 { -(6.0 * u - 6.0 * u * u) / duration } else { 0.0 };
+        goal.translation.vector += dp * fade;
+        goal.rotation = nalgebra::UnitQuaternion::from_scaled_axis(dr * fade) * goal.rotation;
+        v += dp * rate;
+        w += dr * rate;
+    }
+    (goal, v, w)
 }

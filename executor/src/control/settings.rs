@@ -30,6 +30,10 @@ pub struct ControllerSettings {
     pub com_gain_per_s: f64,
     /// Position and orientation feedback gain of trajectory and hold tasks, 1/s.
     pub trajectory_gain_per_s: f64,
+    /// Largest feedback velocity of a trajectory or hold task (the feed-forward comes on top),
+    /// m/s and rad/s.
+    pub max_tracking_speed_mps: f64,
+    pub max_tracking_angular_speed_radps: f64,
     /// Feedback gain that keeps fixed contacts on their planned poses (equality rows), 1/s.
     pub fixed_contact_gain_per_s: f64,
     /// Posture task gain towards half-sitting, 1/s.
@@ -39,6 +43,8 @@ pub struct ControllerSettings {
     pub trajectory_weight: f64,
     pub admittance_weight: f64,
     pub posture_weight: f64,
+    /// Weight of the pose hold of limbs without a contact in the state.
+    pub free_limb_weight: f64,
     /// Regularisation `λ ‖v‖²` of every velocity (keeps the QP strictly convex).
     pub velocity_regularization: f64,
     /// Fraction of each joint's URDF velocity limit the controller may use.
@@ -90,12 +96,15 @@ impl Default for ControllerSettings {
             max_admittance_angular_speed_radps: 0.3,
             com_gain_per_s: 2.0,
             trajectory_gain_per_s: 10.0,
+            max_tracking_speed_mps: 0.2,
+            max_tracking_angular_speed_radps: 1.0,
             fixed_contact_gain_per_s: 2.0,
             posture_gain_per_s: 1.0,
             com_weight: 100.0,
             trajectory_weight: 100.0,
             admittance_weight: 100.0,
             posture_weight: 0.1,
+            free_limb_weight: 10.0,
             velocity_regularization: 1e-3,
             velocity_limit_fraction: 0.8,
             position_limit_margin_rad: 0.01,
@@ -138,12 +147,18 @@ impl ControllerSettings {
             ),
             ("com_gain_per_s", self.com_gain_per_s),
             ("trajectory_gain_per_s", self.trajectory_gain_per_s),
+            ("max_tracking_speed_mps", self.max_tracking_speed_mps),
+            (
+                "max_tracking_angular_speed_radps",
+                self.max_tracking_angular_speed_radps,
+            ),
             ("fixed_contact_gain_per_s", self.fixed_contact_gain_per_s),
             ("posture_gain_per_s", self.posture_gain_per_s),
             ("com_weight", self.com_weight),
             ("trajectory_weight", self.trajectory_weight),
             ("admittance_weight", self.admittance_weight),
             ("posture_weight", self.posture_weight),
+            ("free_limb_weight", self.free_limb_weight),
             ("velocity_regularization", self.velocity_regularization),
             ("velocity_limit_fraction", self.velocity_limit_fraction),
             ("friction_time_constant_s", self.friction_time_constant_s),
