@@ -27,6 +27,8 @@ pub struct BalanceContactInput {
 /// The online Chebyshev QP: its solver, buffers and warm start kept between cycles.
 #[derive(Debug)]
 pub struct OnlineBalance {
+    mass_kg: f64,
+    gravity_world_mps2: Vector3<f64>,
     qp: ChebyshevQp,
     solver: ActiveSetSolver,
     result: BalanceResult,
@@ -40,8 +42,15 @@ pub struct OnlineBalance {
 }
 
 impl OnlineBalance {
-    pub fn new(settings: ChebyshevSettings) -> Result<Self, planner::InvalidValue> {
+    /// The balance of a robot of `mass_kg` under `gravity_world_mps2`.
+    pub fn new(
+        settings: ChebyshevSettings,
+        mass_kg: f64,
+        gravity_world_mps2: Vector3<f64>,
+    ) -> Result<Self, planner::InvalidValue> {
         Ok(Self {
+            mass_kg,
+            gravity_world_mps2,
             qp: ChebyshevQp::new(settings)?,
             solver: ActiveSetSolver::default(),
             result: BalanceResult::default(),
@@ -67,8 +76,6 @@ impl OnlineBalance {
     /// takes its contacts by value, the one allocation of this stage.
     pub fn solve(
         &mut self,
-        mass_kg: f64,
-        gravity_world_mps2: Vector3<f64>,
         state_contacts: &[planner::plan::PlanContact],
         members: &[usize],
         ids: &[usize],
@@ -120,8 +127,8 @@ impl OnlineBalance {
         let warm = self.new_signature == self.signature && !self.result.active_set.is_empty();
         std::mem::swap(&mut self.signature, &mut self.new_signature);
         let stance = Stance::new(
-            mass_kg,
-            gravity_world_mps2,
+            self.mass_kg,
+            self.gravity_world_mps2,
             self.contacts.clone(),
             ComConstraint::Free {
                 target_world: com_target_world_m,
@@ -173,19 +180,14 @@ mod tests {
             .collect();
         let ids: Vec<usize> = (0..contacts.len()).collect();
         let members = ids.clone();
-        let mut b = OnlineBalance::new(ChebyshevSettings::default()).unwrap();
+        let mut b = OnlineBalance::new(
+            ChebyshevSettings::default(),
+            plan.mass_kg,
+            Vector3::new(0.0, 0.0, -9.80665),
+        )
+        .unwrap();
         let target = Point3::from(state.com_target_world_m);
-        let r = b
-            .solve(
-                plan.mass_kg,
-                Vector3::new(0.0, 0.0, -9.80665),
-                contacts,
-                &members,
-                &ids,
-                &inputs,
-                target,
-            )
-            .unwrap();
+        let r = b.solve(contacts, &members, &ids, &inputs, target).unwrap();
         assert!(r.is_feasible(), "{:?}", r.status);
         let sol = r.solution.as_ref().unwrap();
         let hand = contacts
@@ -198,17 +200,7 @@ mod tests {
         assert!((f.xy() + 15.0 * v.normalize()).norm() < 1e-6, "{f}");
         let cold_iterations = r.iterations;
         // The same stance again is warm-started: no more iterations than cold.
-        let r = b
-            .solve(
-                plan.mass_kg,
-                Vector3::new(0.0, 0.0, -9.80665),
-                contacts,
-                &members,
-                &ids,
-                &inputs,
-                target,
-            )
-            .unwrap();
+        let r = b.solve(contacts, &members, &ids, &inputs, target).unwrap();
         assert!(r.is_feasible());
         assert!(
             r.iterations <= cold_iterations,
@@ -218,17 +210,7 @@ mod tests {
         // With the hand's friction estimated at 0.2 the tangential force follows the estimate.
         let mut low = inputs.clone();
         low[hand].friction = 0.2;
-        let r = b
-            .solve(
-                plan.mass_kg,
-                Vector3::new(0.0, 0.0, -9.80665),
-                contacts,
-                &members,
-                &ids,
-                &low,
-                target,
-            )
-            .unwrap();
+        let r = b.solve(contacts, &members, &ids, &low, target).unwrap();
         let f = r.solution.as_ref().unwrap().contacts[hand].force_local_n;
         assert!((f.xy().norm() - 0.2 * 15.0).abs() < 1e-6, "{f}");
     }

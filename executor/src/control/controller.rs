@@ -18,7 +18,7 @@ use super::fsm::{normal_force_target_n, sample_trajectory, FsmStatus, PlanRunner
 use super::output::{
     BalanceReport, ContactReport, ContactRole, CycleOutput, CycleStatus, StageTimings,
 };
-use super::safety::{SafetyMonitor, StopReason};
+use super::safety::{ForceBand, SafetyMonitor, StopReason};
 use super::settings::ControllerSettings;
 use super::wbc::WholeBodyQp;
 use crate::backend::{JointTargets, Sensors};
@@ -76,12 +76,14 @@ pub struct Controller {
     balance_inputs: Vec<BalanceContactInput>,
     /// Per surface slot: the offset `(position, rotation vector, duration)` between the patch
     /// and its trajectory's start when the state began, faded out over the trajectory.
-    offsets: Vec<Option<(Vector3<f64>, Vector3<f64>, f64)>>,
+    offsets: Vec<Option<EntryOffset>>,
     /// Per surface slot: the pose a free limb (no contact in the state) holds, taken when the
     /// state began.
     free_hold: Vec<Option<Isometry3<f64>>>,
     /// Per surface slot: the admittance's reference height along the goal's normal, m.
     normal_ref_m: Vec<Option<f64>>,
+    /// The base orientation of the first cycle, the base-orientation task's reference.
+    base_reference: Option<nalgebra::UnitQuaternion<f64>>,
     /// The state whose entry offsets were taken.
     entered: Option<usize>,
     /// Desired (force, torque, in balance) per contact of the current state.
@@ -215,7 +217,7 @@ impl Controller {
         Ok(Self {
             half_sitting: description.half_sitting(model),
             estimator: StateEstimator::new(model, q_index, gravity),
-            balance: OnlineBalance::new(ChebyshevSettings::default())?,
+            balance: OnlineBalance::new(ChebyshevSettings::default(), plan.plan.mass_kg, gravity)?,
             wbc: WholeBodyQp::new(nv),
             safety: SafetyMonitor::new(n_surfaces),
             friction: vec![None; n_surfaces],
@@ -237,6 +239,7 @@ impl Controller {
             free_hold: vec![None; n_surfaces],
             normal_ref_m: vec![None; n_surfaces],
             entered: None,
+            base_reference: None,
             model: model.clone(),
             plan,
             settings,
@@ -265,6 +268,11 @@ impl Controller {
     /// The last cycle's output.
     pub fn output(&self) -> &CycleOutput {
         &self.output
+    }
+
+    /// The whole-body QP's velocity of the last cycle (`v`, model layout).
+    pub fn whole_body_velocity(&self) -> &DVector<f64> {
+        self.wbc.velocity()
     }
 
     /// The estimator (base, kinematics at the estimate).
@@ -393,11 +401,12 @@ impl Controller {
                 let actual = self.estimator.data().pose_world_frame[self.surfaces[slot].frame.0];
                 let duration = tr.waypoints.last().map_or(0.0, |w| w.time_s);
                 if duration > 0.0 {
-                    self.offsets[slot] = Some((
-                        actual.translation.vector - start.translation.vector,
-                        (actual.rotation * start.rotation.inverse()).scaled_axis(),
-                        duration,
-                    ));
+                    self.offsets[slot] = Some(EntryOffset {
+                        position_world_m: actual.translation.vector - start.translation.vector,
+                        rotation_world_rad: (actual.rotation * start.rotation.inverse())
+                            .scaled_axis(),
+                        duration_s: duration,
+                    });
                 }
             }
         }
@@ -470,8 +479,6 @@ impl Controller {
         }
         let com_plan = Point3::from(state.com_target_world_m);
         let balance = self.balance.solve(
-            self.plan.plan.mass_kg,
-            self.plan.gravity_world_mps2,
             &state.contacts,
             &self.balance_members,
             &self.slots[state_index],
@@ -551,6 +558,24 @@ impl Controller {
             &[com_velocity.x, com_velocity.y, com_velocity.z],
             &[s.com_weight; 3],
         );
+        // Base orientation: ω_world* = K log(R_ref R_baseᵀ); ω_world = R_base v[3..6].
+        let base_rotation = self.estimator.base().pose_world_base.rotation;
+        let reference = *self.base_reference.get_or_insert(base_rotation);
+        let w_base = ((reference * base_rotation.inverse()).scaled_axis()
+            * s.trajectory_gain_per_s)
+            .cap_magnitude(s.max_tracking_angular_speed_radps);
+        let r_base = base_rotation.to_rotation_matrix();
+        self.jac_com.fill(0.0);
+        for row in 0..3 {
+            for col in 0..3 {
+                self.jac_com[(row, 3 + col)] = r_base[(row, col)];
+            }
+        }
+        self.wbc.add_task_rows(
+            &self.jac_com,
+            &[w_base.x, w_base.y, w_base.z],
+            &[s.base_orientation_weight; 3],
+        );
         let mut reports: Vec<ContactReport> = Vec::with_capacity(state.contacts.len() + 1);
         for (k, c) in state.contacts.iter().enumerate() {
             let role = self.role(k, c, t_state);
@@ -577,8 +602,8 @@ impl Controller {
             frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
             let e_pos = goal.translation.vector - pose.translation.vector;
             let e_rot = (goal.rotation * pose.rotation.inverse()).scaled_axis();
-            let v_world = v_ff
-                + (e_pos * s.trajectory_gain_per_s).cap_magnitude(s.max_tracking_speed_mps);
+            let v_world =
+                v_ff + (e_pos * s.trajectory_gain_per_s).cap_magnitude(s.max_tracking_speed_mps);
             let w_world = w_ff
                 + (e_rot * s.trajectory_gain_per_s)
                     .cap_magnitude(s.max_tracking_angular_speed_radps);
@@ -729,12 +754,13 @@ impl Controller {
                 &[s.free_limb_weight; 6],
             );
         }
-        // Joint limits over one cycle and velocity limits, on the commanded targets.
+        // Joint position limits (velocity damper) and velocity limits, on the commanded targets.
         for (j, slot) in self.joints.iter().enumerate() {
             let q_ref = self.targets.positions_rad[j];
             let m = s.position_limit_margin_rad;
-            let mut lo = ((slot.lower + m - q_ref) / dt).max(-slot.max_velocity);
-            let mut hi = ((slot.upper - m - q_ref) / dt).min(slot.max_velocity);
+            let k_lim = s.joint_limit_gain_per_s;
+            let mut lo = ((slot.lower + m - q_ref) * k_lim).max(-slot.max_velocity);
+            let mut hi = ((slot.upper - m - q_ref) * k_lim).min(slot.max_velocity);
             if lo > hi {
                 if q_ref < slot.lower + m {
                     lo = hi;
@@ -860,8 +886,10 @@ impl Controller {
                     &c.name,
                     f_n,
                     target,
-                    nf.tolerance_n + s.force_error_margin_n,
-                    s.force_error_duration_s,
+                    ForceBand {
+                        band_n: nf.tolerance_n + s.force_error_margin_n,
+                        duration_s: s.force_error_duration_s,
+                    },
                 );
             }
             if c.mode == PlanContactMode::Sliding {
@@ -922,21 +950,40 @@ impl Controller {
     }
 }
 
+/// Where a patch was, relative to its trajectory's start, when the state began.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct EntryOffset {
+    position_world_m: Vector3<f64>,
+    /// Rotation vector of `R_actual R_startᵀ`, world axes.
+    rotation_world_rad: Vector3<f64>,
+    /// Duration of the trajectory the offset fades over, s.
+    duration_s: f64,
+}
+
 /// A trajectory sample with the state-entry offset faded out: `goal = traj(t) + (1 − σ) Δ`,
 /// `σ(u) = 3u² − 2u³` over the trajectory's duration, so the motion starts where the patch was
 /// and ends where the plan puts it; the feed-forward includes `−σ' Δ / T`.
 fn blend(
     sample: super::fsm::TrajectorySample,
-    offset: Option<(Vector3<f64>, Vector3<f64>, f64)>,
+    offset: Option<EntryOffset>,
     t: f64,
 ) -> (Isometry3<f64>, Vector3<f64>, Vector3<f64>) {
     let mut goal = sample.pose_world_patch;
     let mut v = sample.linear_velocity_world_mps;
     let mut w = sample.angular_velocity_world_radps;
-    if let Some((dp, dr, duration)) = offset {
+    if let Some(EntryOffset {
+        position_world_m: dp,
+        rotation_world_rad: dr,
+        duration_s: duration,
+    }) = offset
+    {
         let u = (t / duration).clamp(0.0, 1.0);
         let fade = 1.0 - (3.0 * u * u - 2.0 * u * u * u);
-        let rate = if u < 1.0 { -(6.0 * u - 6.0 * u * u) / duration } else { 0.0 };
+        let rate = if u < 1.0 {
+            -(6.0 * u - 6.0 * u * u) / duration
+        } else {
+            0.0
+        };
         goal.translation.vector += dp * fade;
         goal.rotation = nalgebra::UnitQuaternion::from_scaled_axis(dr * fade) * goal.rotation;
         v += dp * rate;

@@ -41,6 +41,15 @@ impl std::fmt::Display for StopReason {
     }
 }
 
+/// How far and how long a regulated force may stray from its target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForceBand {
+    /// Largest `|f_measured − f_target|`, N.
+    pub band_n: f64,
+    /// For longer than this, s.
+    pub duration_s: f64,
+}
+
 /// The safety monitor's state: a stop is latched (the controller holds from then on).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SafetyMonitor {
@@ -80,9 +89,9 @@ impl SafetyMonitor {
         contact: &str,
         measured_n: f64,
         target_n: f64,
-        band_n: f64,
-        duration_s: f64,
+        band: ForceBand,
     ) {
+        let ForceBand { band_n, duration_s } = band;
         if slot >= self.force_error_since_s.len() {
             self.force_error_since_s.resize(slot + 1, None);
         }
@@ -138,16 +147,21 @@ impl SafetyMonitor {
 mod tests {
     use super::*;
 
+    const BAND: ForceBand = ForceBand {
+        band_n: 5.0,
+        duration_s: 0.1,
+    };
+
     #[test]
     fn persistence_latches_and_the_first_reason_wins() {
         let mut s = SafetyMonitor::new(2);
-        s.check_force_error(0.0, 0, "Hand", 30.0, 10.0, 5.0, 0.1);
+        s.check_force_error(0.0, 0, "Hand", 30.0, 10.0, BAND);
         assert!(s.stopped().is_none());
         // Back in the band: the timer restarts.
-        s.check_force_error(0.05, 0, "Hand", 12.0, 10.0, 5.0, 0.1);
-        s.check_force_error(0.1, 0, "Hand", 30.0, 10.0, 5.0, 0.1);
+        s.check_force_error(0.05, 0, "Hand", 12.0, 10.0, BAND);
+        s.check_force_error(0.1, 0, "Hand", 30.0, 10.0, BAND);
         assert!(s.stopped().is_none());
-        s.check_force_error(0.2, 0, "Hand", 30.0, 10.0, 5.0, 0.1);
+        s.check_force_error(0.2, 0, "Hand", 30.0, 10.0, BAND);
         let (t, r) = s.stopped().unwrap().clone();
         assert_eq!(t, 0.2);
         assert!(r.to_string().contains("Hand"), "{r}");

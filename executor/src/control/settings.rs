@@ -43,12 +43,19 @@ pub struct ControllerSettings {
     pub trajectory_weight: f64,
     pub admittance_weight: f64,
     pub posture_weight: f64,
+    /// Weight of the base-orientation task (keep the pelvis at its orientation of the first
+    /// cycle: a reach bends the joints, not the whole body).
+    pub base_orientation_weight: f64,
     /// Weight of the pose hold of limbs without a contact in the state.
     pub free_limb_weight: f64,
     /// Regularisation `λ ‖v‖²` of every velocity (keeps the QP strictly convex).
     pub velocity_regularization: f64,
     /// Fraction of each joint's URDF velocity limit the controller may use.
     pub velocity_limit_fraction: f64,
+    /// Velocity damper of the joint position limits: `v ≤ K (q_max − m − q)` (and the mirror at
+    /// the lower limit), 1/s: a joint slows down exponentially as it nears a limit instead of
+    /// stopping in one cycle. Must be ≤ 1/dt.
+    pub joint_limit_gain_per_s: f64,
     /// Distance kept from the joint position limits, rad.
     pub position_limit_margin_rad: f64,
     /// Friction estimation (Samadi 2021, eq. 40–41) runs above this normal force, N (0.5 N in
@@ -100,13 +107,15 @@ impl Default for ControllerSettings {
             max_tracking_angular_speed_radps: 1.0,
             fixed_contact_gain_per_s: 2.0,
             posture_gain_per_s: 1.0,
-            com_weight: 100.0,
+            com_weight: 1000.0,
             trajectory_weight: 100.0,
             admittance_weight: 100.0,
             posture_weight: 0.1,
             free_limb_weight: 10.0,
+            base_orientation_weight: 10.0,
             velocity_regularization: 1e-3,
             velocity_limit_fraction: 0.8,
+            joint_limit_gain_per_s: 5.0,
             position_limit_margin_rad: 0.01,
             friction_min_normal_force_n: 0.5,
             friction_min_speed_mps: 0.005,
@@ -159,8 +168,10 @@ impl ControllerSettings {
             ("admittance_weight", self.admittance_weight),
             ("posture_weight", self.posture_weight),
             ("free_limb_weight", self.free_limb_weight),
+            ("base_orientation_weight", self.base_orientation_weight),
             ("velocity_regularization", self.velocity_regularization),
             ("velocity_limit_fraction", self.velocity_limit_fraction),
+            ("joint_limit_gain_per_s", self.joint_limit_gain_per_s),
             ("friction_time_constant_s", self.friction_time_constant_s),
             ("friction_safety_fraction", self.friction_safety_fraction),
             ("force_error_margin_n", self.force_error_margin_n),
@@ -202,6 +213,16 @@ impl ControllerSettings {
                     format!("must be finite and ≥ 0, got {v}"),
                 ));
             }
+        }
+        if self.joint_limit_gain_per_s * self.control_period_s > 1.0 {
+            return Err(ControlError::invalid(
+                "joint_limit_gain_per_s",
+                format!(
+                    "must be ≤ 1 / control_period_s = {}, got {}",
+                    1.0 / self.control_period_s,
+                    self.joint_limit_gain_per_s
+                ),
+            ));
         }
         if self.velocity_limit_fraction > 1.0 {
             return Err(ControlError::invalid(

@@ -13,9 +13,7 @@ use planner::robot::{
     center_of_mass, forward_kinematics, FrameId, LoadedRobot, RobotData, RobotModel,
 };
 
-use crate::backend::{
-    BackendError, ForceSensorReading, ImuReading, JointTargets, Robot, Sensors,
-};
+use crate::backend::{BackendError, ForceSensorReading, ImuReading, JointTargets, Robot, Sensors};
 
 /// Below this tangential speed friction is viscous (`μ f_n v / SLIP_SPEED_MPS`), m/s.
 pub const SLIP_SPEED_MPS: f64 = 1e-4;
@@ -200,7 +198,8 @@ impl KinematicRobot {
                     let local = surface.pose_world_surface.inverse() * nalgebra::Point3::from(*p);
                     if local.x.abs() > surface.half_extents_m[0]
                         || local.y.abs() > surface.half_extents_m[1]
-                        || depth > 0.05 {
+                        || depth > 0.05
+                    {
                         continue;
                     }
                     let f_n = surface.stiffness_n_per_m / 4.0 * depth;

@@ -1,12 +1,9 @@
 //! The controller on the kinematic test robot (no rapier): the example plan end to end, and
 //! each task checked against what the robot did.
 
-use nalgebra::Vector3;
-
 use super::test_robot::{KinematicRobot, SpringSurface};
 use super::test_support::{example_plan, hrp4};
 use super::*;
-use crate::backend::Robot;
 use planner::plan::LoadedPlan;
 
 /// The example plan's board, as a spring surface.
@@ -46,7 +43,8 @@ fn initial_joints(plan: &LoadedPlan) -> Vec<f64> {
             mode: TargetMode::Fixed,
         });
     }
-    let (collision, _) = planner::robot::RobotCollision::new(model, &robot.description.collision_ignore);
+    let (collision, _) =
+        planner::robot::RobotCollision::new(model, &robot.description.collision_ignore);
     let environment = planner::robot::Environment::new(vec![]);
     let mut ik = WholeBodyIk::new(model, IkSettings::default()).expect("ik");
     let posture = robot.description.half_sitting(model);
@@ -79,15 +77,18 @@ fn robot_for(plan: &LoadedPlan, surfaces: Vec<SpringSurface>) -> KinematicRobot 
     )
 }
 
-fn controller_for(plan: LoadedPlan) -> Controller {
+fn controller_for(plan: LoadedPlan, settings: ControllerSettings) -> Controller {
     let robot = hrp4();
-    Controller::new(&robot.model, &robot.description, plan, ControllerSettings::default())
-        .expect("controller")
+    Controller::new(&robot.model, &robot.description, plan, settings).expect("controller")
 }
 
 /// Runs `plan` on `robot`, collecting every output.
-fn run_collect(robot: &mut KinematicRobot, plan: LoadedPlan) -> (RunSummary, Vec<CycleOutput>) {
-    let mut controller = controller_for(plan);
+fn run_collect(
+    robot: &mut KinematicRobot,
+    plan: LoadedPlan,
+    settings: ControllerSettings,
+) -> (RunSummary, Vec<CycleOutput>) {
+    let mut controller = controller_for(plan, settings);
     let mut outputs = Vec::new();
     let summary = run(
         robot,
@@ -106,39 +107,381 @@ fn contact<'a>(o: &'a CycleOutput, name: &str) -> Option<&'a ContactReport> {
     o.contacts.iter().find(|c| c.name == name)
 }
 
+/// Outputs of the state named `state`, from `skip_s` after its start.
+fn in_state<'a>(outputs: &'a [CycleOutput], state: &str, skip_s: f64) -> Vec<&'a CycleOutput> {
+    outputs
+        .iter()
+        .filter(|o| o.state_name == state && o.time_in_state_s >= skip_s && !o.status.is_final())
+        .collect()
+}
+
+fn rms(values: impl Iterator<Item = f64>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for v in values {
+        sum += v * v;
+        n += 1;
+    }
+    assert!(n > 0, "no samples");
+    (sum / n as f64).sqrt()
+}
+
 #[test]
-fn diagnostic_example_plan() {
+fn the_example_plan_completes_wiping_a_circle_at_its_normal_force() {
     let plan = example_plan();
     let mut robot = robot_for(&plan, vec![board(&plan, 1.0, 2e4)]);
-    let (summary, outputs) = run_collect(&mut robot, plan);
-    let mut last_state = String::new();
-    let b = board(&example_plan(), 1.0, 2e4).pose_world_surface;
-    for o in outputs.iter().step_by(20) {
-        if let Some(h) = contact(o, "RightHandPad") {
-            let local = b.inverse() * nalgebra::Point3::from(h.patch_position_actual_world_m);
-            let dlocal = b.inverse() * nalgebra::Point3::from(h.patch_position_desired_world_m);
-            println!("  t={:.2} hand local {:.4?} desired {:.4?} f={:.2?} tau={:.2?}", o.time_s, local.coords, dlocal.coords, h.measured_force_local_n, h.measured_torque_local_nm);
+    let (summary, outputs) = run_collect(&mut robot, plan, ControllerSettings::default());
+    assert_eq!(summary.status, CycleStatus::Completed, "{summary:?}");
+    // Every state ran.
+    for name in [
+        "stand",
+        "right_hand_to_board",
+        "press_right_hand",
+        "right_hand_to_sliding",
+        "wipe_circle",
+        "right_hand_to_fixed",
+        "unload_right_hand",
+        "release_right_hand",
+    ] {
+        assert!(outputs.iter().any(|o| o.state_name == name), "{name}");
+    }
+    let wipe = in_state(&outputs, "wipe_circle", 0.5);
+    // Circle tracking: the patch centre against the trajectory, in the surface plane.
+    let tracking = rms(wipe.iter().map(|o| {
+        let h = contact(o, "RightHandPad").expect("hand");
+        (h.patch_position_desired_world_m - h.patch_position_actual_world_m).norm()
+    }));
+    // Normal force at the 15 N target.
+    let force = rms(wipe.iter().map(|o| {
+        let h = contact(o, "RightHandPad").expect("hand");
+        h.measured_force_local_n.expect("sensor").z - h.normal_force_target_n.expect("target")
+    }));
+    // The circle has a 5 cm radius: the hand really moved.
+    let xs: Vec<f64> = wipe
+        .iter()
+        .map(|o| {
+            contact(o, "RightHandPad")
+                .expect("hand")
+                .patch_position_actual_world_m
+                .y
+        })
+        .collect();
+    let span =
+        xs.iter().cloned().fold(f64::MIN, f64::max) - xs.iter().cloned().fold(f64::MAX, f64::min);
+    println!(
+        "wipe: tracking RMS {:.2} mm, normal force RMS {force:.3} N, y span {span:.3} m",
+        tracking * 1e3
+    );
+    assert!(tracking < 0.01, "circle tracking RMS {tracking} m");
+    assert!(force < 0.5, "normal force RMS {force} N");
+    assert!(span > 0.05, "{span}");
+    // The Chebyshev QP stayed feasible, the whole-body QP optimal, the targets in the limits.
+    let robot_model = hrp4().model;
+    let limits: Vec<_> = robot_model.actuated_joints().map(|j| j.limits).collect();
+    for o in &outputs {
+        assert_eq!(o.whole_body_status, "optimal", "t = {}", o.time_s);
+        assert!(
+            o.balance.radius > 0.0,
+            "t = {}: r = {}",
+            o.time_s,
+            o.balance.radius
+        );
+        for (q, l) in o.targets.positions_rad.iter().zip(&limits) {
+            assert!(*q >= l.lower - 1e-12 && *q <= l.upper + 1e-12);
         }
-        if o.state_name != last_state || o.cycle % 200 == 0 {
-            last_state.clone_from(&o.state_name);
-            let hand = contact(o, "RightHandPad");
-            println!(
-                "t={:.2} {} {:?} r={:.4} com_err={:.4} hand={:?} f_n={:?} target={:?} pos_err={:?} mu={:?} wbc={} tilt={:.3} res={:.4}",
-                o.time_s,
-                o.state_name,
-                o.status,
-                o.balance.radius,
-                (o.com_measured_world_m - o.com_target_world_m).norm(),
-                hand.map(|h| h.role),
-                hand.and_then(|h| h.measured_force_local_n.map(|f| f.z)),
-                hand.and_then(|h| h.normal_force_target_n),
-                hand.map(|h| (h.patch_position_desired_world_m - h.patch_position_actual_world_m).norm()),
-                hand.and_then(|h| h.friction_estimate),
-                o.whole_body_status,
-                o.base_tilt_rad,
-                o.base_anchor_residual_m,
+    }
+}
+
+#[test]
+fn the_friction_estimate_converges_to_the_surface_within_2_percent_after_5_s_of_sliding() {
+    let plan = example_plan();
+    // The plan assumes μ = 1.0; the board's is 0.9. Start the filter from the plan's value.
+    let mut robot = robot_for(&plan, vec![board(&plan, 0.9, 2e4)]);
+    let settings = ControllerSettings {
+        friction_seed_with_first_measurement: false,
+        ..ControllerSettings::default()
+    };
+    let (summary, outputs) = run_collect(&mut robot, plan, settings);
+    assert_eq!(summary.status, CycleStatus::Completed, "{summary:?}");
+    let wipe = in_state(&outputs, "wipe_circle", 0.0);
+    let start = wipe.first().expect("wiping").time_s;
+    let after_5s: Vec<f64> = wipe
+        .iter()
+        .filter(|o| o.time_s >= start + 5.0)
+        .map(|o| {
+            contact(o, "RightHandPad")
+                .and_then(|h| h.friction_estimate)
+                .expect("estimate")
+        })
+        .collect();
+    assert!(!after_5s.is_empty());
+    let first = contact(wipe[0], "RightHandPad")
+        .and_then(|h| h.friction_estimate)
+        .expect("estimate");
+    assert!(
+        (first - 1.0).abs() < 0.02,
+        "starts from the plan's μ: {first}"
+    );
+    for mu in &after_5s {
+        assert!((mu - 0.9).abs() < 0.02 * 0.9, "μ = {mu}");
+    }
+    println!(
+        "friction estimate after 5 s: {:.4} (surface 0.9)",
+        after_5s[0]
+    );
+}
+
+#[test]
+fn admittance_holds_a_10_n_normal_force_on_a_stiffer_spring() {
+    let mut plan = example_plan();
+    // The press state holds 10 N for 3 s (no ramp) on a spring 2.5× stiffer.
+    let k = plan
+        .plan
+        .states
+        .iter()
+        .position(|s| s.name == "press_right_hand")
+        .unwrap();
+    let state = &mut plan.plan.states[k];
+    state.duration_s = 3.0;
+    state.completion = vec![planner::plan::Completion::TimeElapsed];
+    for c in &mut state.contacts {
+        if let Some(nf) = &mut c.normal_force {
+            nf.target_n = 10.0;
+            nf.from_n = None;
+            nf.ramp_duration_s = 0.0;
+        }
+    }
+    // The next states then start from 10 N.
+    for s in &mut plan.plan.states[k + 1..] {
+        for c in &mut s.contacts {
+            if let Some(nf) = &mut c.normal_force {
+                if nf.from_n == Some(15.0) {
+                    nf.from_n = Some(10.0);
+                }
+            }
+        }
+    }
+    let plan = planner::plan::check_plan(plan.plan).expect("still a valid plan");
+    let mut robot = robot_for(&plan, vec![board(&plan, 1.0, 5e4)]);
+    let (_, outputs) = run_collect(&mut robot, plan, ControllerSettings::default());
+    let press = in_state(&outputs, "press_right_hand", 1.0);
+    assert!(press.len() > 300);
+    let error = rms(press.iter().map(|o| {
+        contact(o, "RightHandPad")
+            .unwrap()
+            .measured_force_local_n
+            .unwrap()
+            .z
+            - 10.0
+    }));
+    println!(
+        "10 N hold: RMS error {error:.2e} N over {} cycles",
+        press.len()
+    );
+    assert!(error < 0.5, "{error}");
+}
+
+#[test]
+fn the_com_task_converges_to_the_chebyshev_com() {
+    // Only the `stand` state, for 3 s, from half-sitting (CoM ~1 cm off the Chebyshev CoM).
+    let mut plan = example_plan();
+    plan.plan.states.truncate(1);
+    plan.plan.states[0].duration_s = 3.0;
+    let plan = planner::plan::check_plan(plan.plan).unwrap();
+    let robot = hrp4();
+    let q = robot.description.half_sitting(&robot.model);
+    let joints: Vec<f64> = robot.model.actuated_joints().map(|j| q[j.idx_q]).collect();
+    let right = plan.plan.states[0].contacts[0].pose_world_surface();
+    let mut kinematic = KinematicRobot::new(
+        &robot,
+        &joints,
+        ("RightFoot", right),
+        &["RightFoot", "LeftFoot"],
+        &[],
+        vec![],
+        0.005,
+    );
+    let (summary, outputs) = run_collect(&mut kinematic, plan, ControllerSettings::default());
+    assert_eq!(summary.status, CycleStatus::Completed);
+    let error = |o: &CycleOutput| (o.com_measured_world_m - o.com_target_world_m).norm();
+    let first = error(&outputs[0]);
+    let last = error(outputs.last().unwrap());
+    // Independent check: the robot's own CoM (true kinematics) is where the estimate says.
+    let mut data = planner::robot::RobotData::new(kinematic.model());
+    planner::robot::forward_kinematics(kinematic.model(), &mut data, kinematic.q());
+    let com_true = planner::robot::center_of_mass(kinematic.model(), &mut data);
+    let com_target = outputs.last().unwrap().com_target_world_m;
+    println!(
+        "CoM error {first:.4} m → {last:.5} m (true {:.5} m)",
+        (com_true - com_target).norm()
+    );
+    assert!(first > 0.005, "{first}");
+    assert!((com_true - com_target).norm() < 1e-3);
+    assert!(last < 1e-3, "{last}");
+}
+
+#[test]
+fn a_surface_more_slippery_than_planned_ends_in_a_safety_stop_and_a_hold() {
+    let plan = example_plan();
+    let mut robot = robot_for(&plan, vec![board(&plan, 0.6, 2e4)]);
+    let mut controller = controller_for(plan, ControllerSettings::default());
+    let mut outputs = Vec::new();
+    let summary = run(
+        &mut robot,
+        &mut controller,
+        &RunOptions {
+            hold_after_end_s: 0.5,
+            max_duration_s: 60.0,
+        },
+        |o| outputs.push(o.clone()),
+    )
+    .unwrap();
+    match &summary.status {
+        CycleStatus::SafetyStop(StopReason::FrictionBelowPlan {
+            contact,
+            estimated,
+            planned,
+        }) => {
+            assert_eq!(contact, "RightHandPad");
+            assert!(
+                (estimated - 0.6).abs() < 0.05 && *planned == 1.0,
+                "{estimated}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // Stopped while wiping, then the targets hold still.
+    let stop = outputs.iter().position(|o| o.status.is_final()).unwrap();
+    assert_eq!(outputs[stop].state_name, "wipe_circle");
+    let held = &outputs[stop].targets;
+    assert!(outputs[stop..].iter().all(|o| &o.targets == held));
+    assert!(outputs.last().unwrap().time_s - outputs[stop].time_s >= 0.5 - 1e-9);
+}
+
+#[test]
+fn an_unreachable_swing_saturates_at_the_joint_limits_and_times_out() {
+    let mut plan = example_plan();
+    // Move the board 0.6 m further away: the hand cannot reach it; `right_hand_to_board` must
+    // time out (normal_force_reached, 5 s) with every target inside the joint limits.
+    let shift = nalgebra::Vector3::new(0.6, -0.3, 0.0);
+    let k = plan
+        .plan
+        .states
+        .iter()
+        .position(|s| s.name == "right_hand_to_board")
+        .unwrap();
+    for w in &mut plan.plan.states[k].trajectories[0].waypoints[1..] {
+        for a in 0..3 {
+            w.position_world_m[a] += shift[a];
+        }
+    }
+    plan.plan.states.truncate(k + 1);
+    for c in &mut plan.plan.states[k].contacts {
+        if c.name == "RightHandPad" {
+            for a in 0..3 {
+                c.position_world_m[a] += shift[a];
+            }
+        }
+    }
+    let plan = planner::plan::check_plan(plan.plan).unwrap();
+    let mut robot = robot_for(&plan, vec![]);
+    let (summary, outputs) = run_collect(&mut robot, plan, ControllerSettings::default());
+    match &summary.status {
+        CycleStatus::Failed { state, reason } => {
+            assert_eq!(state, "right_hand_to_board");
+            assert!(reason.contains("timeout"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let model = hrp4().model;
+    let limits: Vec<_> = model.actuated_joints().map(|j| j.limits).collect();
+    let settings = ControllerSettings::default();
+    let mut at_limit = 0;
+    for pair in outputs.windows(2) {
+        for (j, l) in limits.iter().enumerate() {
+            let (a, b) = (
+                pair[0].targets.positions_rad[j],
+                pair[1].targets.positions_rad[j],
+            );
+            assert!(
+                b >= l.lower && b <= l.upper,
+                "joint {j}: {b} outside [{}, {}]",
+                l.lower,
+                l.upper
+            );
+            let speed = (b - a).abs() / settings.control_period_s;
+            assert!(
+                speed <= l.velocity * settings.velocity_limit_fraction + 1e-9,
+                "joint {j}: {speed} rad/s"
             );
         }
     }
-    println!("{summary:?}");
+    let last = outputs.last().unwrap();
+    for (q, l) in last.targets.positions_rad.iter().zip(&limits) {
+        if (q - l.lower).abs() < settings.position_limit_margin_rad + 1e-6
+            || (l.upper - q).abs() < settings.position_limit_margin_rad + 1e-6
+        {
+            at_limit += 1;
+        }
+    }
+    println!("{at_limit} joints at a limit margin when the swing timed out");
+    assert!(at_limit > 0, "the reach must be limited by joint limits");
+}
+
+#[test]
+fn the_achieved_task_velocity_is_the_jacobian_times_the_qp_velocity() {
+    // During the swing: the hand's displacement over one cycle (true kinematics of the test
+    // robot, a finite difference) against J v dt with v the whole-body QP's velocity.
+    let plan = example_plan();
+    let mut robot = robot_for(&plan, vec![board(&plan, 1.0, 2e4)]);
+    let mut controller = controller_for(plan, ControllerSettings::default());
+    let model = robot.model().clone();
+    let hand = model.frame_id("RightHandPad").unwrap();
+    let mut jac = nalgebra::Matrix6xX::zeros(model.nv());
+    let mut worst: f64 = 0.0;
+    let mut checked = 0;
+    for _ in 0..700 {
+        let sensors = crate::backend::Robot::read_sensors(&mut robot)
+            .unwrap()
+            .clone();
+        let out = controller.cycle(&sensors).clone();
+        let before = robot.data().pose_world_frame[hand.0];
+        planner::robot::frame_jacobian(&model, controller.estimator().data(), hand, &mut jac);
+        let v = controller.whole_body_velocity().clone();
+        crate::backend::Robot::write_targets(&mut robot, &out.targets).unwrap();
+        let after = robot.data().pose_world_frame[hand.0];
+        if out.state_name == "right_hand_to_board" && out.time_in_state_s > 0.5 {
+            let predicted = (&jac * &v).fixed_rows::<3>(0) * 0.005;
+            let achieved = after.translation.vector - before.translation.vector;
+            if predicted.norm() > 1e-5 {
+                worst = worst.max((achieved - predicted).norm() / predicted.norm());
+                checked += 1;
+            }
+        }
+    }
+    println!("J v dt vs achieved hand displacement: worst relative error {worst:.2e} over {checked} cycles");
+    assert!(checked > 100);
+    assert!(worst < 0.05, "{worst}");
+}
+
+#[test]
+fn a_plan_contact_that_is_not_a_robot_surface_is_bad_input() {
+    let mut plan = example_plan();
+    plan.plan.states[0].contacts[0].name = "RightFootPad".into();
+    let plan = planner::plan::check_plan(plan.plan).unwrap();
+    let robot = hrp4();
+    match Controller::new(
+        &robot.model,
+        &robot.description,
+        plan,
+        ControllerSettings::default(),
+    ) {
+        Err(ControlError::Invalid { field, problem }) => {
+            assert_eq!(field, "states[0].contacts[0].name");
+            assert!(
+                problem.contains("RightFootPad") && problem.contains("RightFoot,"),
+                "{problem}"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
 }
