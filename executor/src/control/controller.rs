@@ -67,7 +67,8 @@ pub struct Controller {
     measured: Vec<Option<PatchWrench>>,
     targets: JointTargets,
     started: bool,
-    initial_tilt_rad: f64,
+    /// The base tilt of the first cycle, rad: the falling check compares with it.
+    initial_tilt_rad: Option<f64>,
     jac: Matrix6xX<f64>,
     jac_local: Matrix6xX<f64>,
     jac_com: Matrix3xX<f64>,
@@ -227,7 +228,7 @@ impl Controller {
                 positions_rad: vec![0.0; joints.len()],
             },
             started: false,
-            initial_tilt_rad: 0.0,
+            initial_tilt_rad: None,
             jac: Matrix6xX::zeros(nv),
             jac_local: Matrix6xX::zeros(nv),
             jac_com: Matrix3xX::zeros(nv),
@@ -355,9 +356,8 @@ impl Controller {
                     .map(|r| self.estimator.patch_wrench(s.frame, *frame, r))
             });
         }
-        if self.output.cycle == 0 && sensors.cycle == 0 {
-            self.initial_tilt_rad = self.estimator.base().tilt_rad;
-        }
+        self.initial_tilt_rad
+            .get_or_insert(self.estimator.base().tilt_rad);
         let t1 = Instant::now();
 
         // 2. Plan runner.
@@ -910,7 +910,9 @@ impl Controller {
             }
         }
         let base = *self.estimator.base();
-        if (base.tilt_rad - self.initial_tilt_rad).abs() > s.max_base_tilt_rad {
+        if (base.tilt_rad - self.initial_tilt_rad.unwrap_or(base.tilt_rad)).abs()
+            > s.max_base_tilt_rad
+        {
             self.safety.trip(
                 time,
                 StopReason::Falling {

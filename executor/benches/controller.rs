@@ -1,0 +1,167 @@
+//! One controller cycle (estimator, plan runner, Chebyshev QP, whole-body QP with the CoM,
+//! admittance, trajectory and posture tasks) for the 34-DoF HRP-4-class robot, in the example
+//! plan's wiping state: both feet held, the right hand sliding on a 50° board at 15 N.
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+
+use executor::backend::{ForceSensorReading, ImuReading, Sensors};
+use executor::control::{Controller, ControllerSettings, CycleStatus};
+use planner::ik::{ContactTarget, IkSettings, IkTargets, TargetMode, WholeBodyIk};
+use planner::robot::configuration::base_pose;
+use planner::robot::{
+    forward_kinematics, load_robot, Environment, LoadOptions, RobotCollision, RobotData,
+};
+
+fn controller_cycle(c: &mut Criterion) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let robot = match load_robot(
+        &root.join("environments/robots/hrp4/hrp4.robot.json"),
+        &LoadOptions::default(),
+    ) {
+        Ok(r) => r,
+        Err(e) => panic!("{e}"),
+    };
+    let model = &robot.model;
+    let text =
+        match std::fs::read_to_string(root.join("planner/src/plan/testdata/example.plan.json")) {
+            Ok(t) => t,
+            Err(e) => panic!("{e}"),
+        };
+    let mut loaded = match planner::plan::parse_plan_json(&text, Path::new("example.plan.json")) {
+        Ok(p) => p,
+        Err(e) => panic!("{e}"),
+    };
+    // Start the plan at its wiping state.
+    let wipe = loaded
+        .plan
+        .states
+        .iter()
+        .position(|s| s.name == "wipe_circle")
+        .unwrap_or(0);
+    loaded.plan.states.drain(..wipe);
+    let plan = match planner::plan::check_plan(loaded.plan) {
+        Ok(p) => p,
+        Err(e) => panic!("{e}"),
+    };
+    let state = plan.plan.states[0].clone();
+
+    // The robot's posture in that stance (IK), and the sensors it would read there.
+    let targets = IkTargets {
+        contacts: state
+            .contacts
+            .iter()
+            .map(|c| ContactTarget {
+                surface: c.name.clone(),
+                pose_world_surface: c.pose_world_surface(),
+                mode: TargetMode::Fixed,
+            })
+            .collect(),
+        com_world: Some(Point3::from(state.com_target_world_m)),
+    };
+    let (collision, _) = RobotCollision::new(model, &robot.description.collision_ignore);
+    let posture = robot.description.half_sitting(model);
+    let mut data = RobotData::new(model);
+    let seed = planner::ik::seed_configuration(model, &mut data, &posture, &targets);
+    let mut ik = match WholeBodyIk::new(model, IkSettings::default()) {
+        Ok(ik) => ik,
+        Err(e) => panic!("{e}"),
+    };
+    let q = match ik.solve(
+        model,
+        &collision,
+        &Environment::new(vec![]),
+        &targets,
+        &seed,
+        &posture,
+    ) {
+        Ok(r) => r.q,
+        Err(e) => panic!("{e}"),
+    };
+    forward_kinematics(model, &mut data, &q);
+    let base = base_pose(model, &q);
+    // Force sensors: each contact's planned force at its patch, moved into the sensor frame.
+    let force_sensors = robot
+        .description
+        .force_sensors
+        .iter()
+        .map(|s| {
+            let sensor_frame = model.frame_id(&s.frame).map(|f| data.pose_world_frame[f.0]);
+            let contact = state.contacts.iter().find(|c| {
+                robot
+                    .description
+                    .surfaces
+                    .iter()
+                    .any(|r| r.name == c.name && r.link == s.link)
+            });
+            let (force, torque) = match (sensor_frame, contact) {
+                (Some(sensor), Some(c)) => {
+                    let patch = c.pose_world_surface();
+                    let f_world = patch.rotation * Vector3::from(c.force_target_local_n);
+                    let lever = patch.translation.vector - sensor.translation.vector;
+                    let inv = sensor.rotation.inverse();
+                    (inv * f_world, inv * lever.cross(&f_world))
+                }
+                _ => (Vector3::zeros(), Vector3::zeros()),
+            };
+            ForceSensorReading {
+                name: s.name.clone(),
+                force_sensor_n: force,
+                torque_sensor_nm: torque,
+            }
+        })
+        .collect();
+    let sensors = Sensors {
+        cycle: 1,
+        time_s: 1.0,
+        joint_positions_rad: model.actuated_joints().map(|j| q[j.idx_q]).collect(),
+        joint_velocities_radps: vec![],
+        force_sensors,
+        imu: ImuReading {
+            orientation_world_imu: base.rotation,
+            angular_velocity_imu_radps: Vector3::zeros(),
+            linear_acceleration_imu_mps2: base.rotation.inverse() * Vector3::new(0.0, 0.0, 9.80665),
+        },
+    };
+    let mut controller = match Controller::new(
+        model,
+        &robot.description,
+        plan,
+        ControllerSettings::default(),
+    ) {
+        Ok(c) => c,
+        Err(e) => panic!("{e}"),
+    };
+    // The first cycle starts the plan at t = 1 s; later cycles at 1.5 s are mid-circle.
+    let mut sensors = sensors;
+    controller.cycle(&sensors);
+    sensors.time_s = 1.5;
+    sensors.cycle = 2;
+    let out = controller.cycle(&sensors);
+    assert_eq!(out.status, CycleStatus::Running, "{:?}", out.status);
+    assert_eq!(out.state_name, "wipe_circle");
+    assert_eq!(out.whole_body_status, "optimal");
+    let _ = UnitQuaternion::<f64>::identity();
+
+    c.bench_function("controller_cycle_wipe_34dof", |b| {
+        b.iter(|| {
+            let out = controller.cycle(black_box(&sensors));
+            black_box(out.balance.radius);
+        })
+    });
+    let t = controller.output().timings;
+    println!(
+        "last cycle: estimator {:.1} µs, fsm {:.1} µs, Chebyshev {:.1} µs, whole-body {:.1} µs, total {:.1} µs",
+        t.estimator_s * 1e6,
+        t.fsm_s * 1e6,
+        t.balance_s * 1e6,
+        t.whole_body_s * 1e6,
+        t.total_s * 1e6
+    );
+}
+
+criterion_group!(benches, controller_cycle);
+criterion_main!(benches);
