@@ -67,8 +67,8 @@ pub struct Controller {
     measured: Vec<Option<PatchWrench>>,
     targets: JointTargets,
     started: bool,
-    /// The base tilt of the first cycle, rad: the falling check compares with it.
-    initial_tilt_rad: Option<f64>,
+    /// The base's z axis (world) at the first cycle: the falling check measures the tilt from it.
+    initial_base_z: Option<Vector3<f64>>,
     jac: Matrix6xX<f64>,
     jac_local: Matrix6xX<f64>,
     jac_com: Matrix3xX<f64>,
@@ -228,7 +228,7 @@ impl Controller {
                 positions_rad: vec![0.0; joints.len()],
             },
             started: false,
-            initial_tilt_rad: None,
+            initial_base_z: None,
             jac: Matrix6xX::zeros(nv),
             jac_local: Matrix6xX::zeros(nv),
             jac_com: Matrix3xX::zeros(nv),
@@ -356,8 +356,8 @@ impl Controller {
                     .map(|r| self.estimator.patch_wrench(s.frame, *frame, r))
             });
         }
-        self.initial_tilt_rad
-            .get_or_insert(self.estimator.base().tilt_rad);
+        self.initial_base_z
+            .get_or_insert(self.estimator.base().pose_world_base.rotation * Vector3::z());
         let t1 = Instant::now();
 
         // 2. Plan runner.
@@ -910,15 +910,17 @@ impl Controller {
             }
         }
         let base = *self.estimator.base();
-        if (base.tilt_rad - self.initial_tilt_rad.unwrap_or(base.tilt_rad)).abs()
-            > s.max_base_tilt_rad
-        {
+        let z_now = base.pose_world_base.rotation * Vector3::z();
+        let tilt_change = self
+            .initial_base_z
+            .map_or(0.0, |z0| z0.dot(&z_now).clamp(-1.0, 1.0).acos());
+        if tilt_change > s.max_base_tilt_rad {
             self.safety.trip(
                 time,
                 StopReason::Falling {
                     detail: format!(
-                        "base tilted {:.3} rad (limit {} rad from the start)",
-                        base.tilt_rad, s.max_base_tilt_rad
+                        "base tilted {tilt_change:.3} rad from its start (limit {} rad)",
+                        s.max_base_tilt_rad
                     ),
                 },
             );

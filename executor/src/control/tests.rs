@@ -485,3 +485,47 @@ fn a_plan_contact_that_is_not_a_robot_surface_is_bad_input() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn measured_patch_forces_are_the_springs_and_a_tilted_imu_stops_the_motion() {
+    let plan = example_plan();
+    let mut robot = robot_for(&plan, vec![board(&plan, 1.0, 2e4)]);
+    let mut controller = controller_for(plan, ControllerSettings::default());
+    let hand = robot.model().frame_id("RightHandPad").unwrap();
+    let mut compared = 0;
+    for _ in 0..1400 {
+        let sensors = crate::backend::Robot::read_sensors(&mut robot)
+            .unwrap()
+            .clone();
+        let out = controller.cycle(&sensors).clone();
+        // The sensor reading moved to the patch (estimator) against the spring force the test
+        // robot applied (world frame, its own kinematics).
+        let truth_world = robot.patch_forces_world_n[0];
+        if truth_world.norm() > 1.0 {
+            let measured = contact(&out, "RightHandPad")
+                .unwrap()
+                .measured_force_local_n
+                .unwrap();
+            let rotation = robot.data().pose_world_frame[hand.0].rotation;
+            assert!(
+                (rotation * measured - truth_world).norm() < 1e-6 * truth_world.norm().max(1.0)
+            );
+            compared += 1;
+        }
+        crate::backend::Robot::write_targets(&mut robot, &out.targets).unwrap();
+    }
+    assert!(compared > 100, "{compared}");
+    // The IMU suddenly reads 0.5 rad of extra pitch: falling.
+    let mut sensors = crate::backend::Robot::read_sensors(&mut robot)
+        .unwrap()
+        .clone();
+    sensors.imu.orientation_world_imu = nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.5, 0.0)
+        * sensors.imu.orientation_world_imu;
+    let out = controller.cycle(&sensors).clone();
+    match &out.status {
+        CycleStatus::SafetyStop(StopReason::Falling { detail }) => {
+            assert!(detail.contains("tilted"), "{detail}")
+        }
+        other => panic!("{other:?}"),
+    }
+}
