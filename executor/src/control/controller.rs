@@ -576,7 +576,8 @@ impl Controller {
             &[w_base.x, w_base.y, w_base.z],
             &[s.base_orientation_weight; 3],
         );
-        let mut reports: Vec<ContactReport> = Vec::with_capacity(state.contacts.len() + 1);
+        // The reports are written in place (their names reuse their buffers).
+        let mut n_reports = 0;
         for (k, c) in state.contacts.iter().enumerate() {
             let role = self.role(k, c, t_state);
             let slot = self.slots[state_index][k];
@@ -678,20 +679,25 @@ impl Controller {
             let slot_friction = self.friction[slot]
                 .as_ref()
                 .filter(|_| c.mode == PlanContactMode::Sliding);
-            reports.push(ContactReport {
-                name: c.name.clone(),
-                role,
-                in_balance,
-                desired_force_local_n: f_des,
-                desired_torque_local_nm: tau_des,
-                measured_force_local_n: measured.map(|w| w.force_local_n),
-                measured_torque_local_nm: measured.map(|w| w.torque_local_nm),
-                normal_force_target_n: (role != ContactRole::Held).then_some(f_target),
-                friction_estimate: slot_friction.map(|e| e.estimate()),
-                friction_plan: c.friction,
-                patch_position_desired_world_m: goal.translation.vector,
-                patch_position_actual_world_m: pose.translation.vector,
-            });
+            put_report(
+                &mut self.output.contacts,
+                &mut n_reports,
+                &c.name,
+                ContactReport {
+                    name: String::new(),
+                    role,
+                    in_balance,
+                    desired_force_local_n: f_des,
+                    desired_torque_local_nm: tau_des,
+                    measured_force_local_n: measured.map(|w| w.force_local_n),
+                    measured_torque_local_nm: measured.map(|w| w.torque_local_nm),
+                    normal_force_target_n: (role != ContactRole::Held).then_some(f_target),
+                    friction_estimate: slot_friction.map(|e| e.estimate()),
+                    friction_plan: c.friction,
+                    patch_position_desired_world_m: goal.translation.vector,
+                    patch_position_actual_world_m: pose.translation.vector,
+                },
+            );
         }
         // Released contacts lift off along their normal over the first half of the state.
         for c in self.fsm.removed() {
@@ -722,20 +728,25 @@ impl Controller {
             self.wbc
                 .add_task_rows(&self.jac, &target, &[s.trajectory_weight; 6]);
             let measured = self.measured[slot];
-            reports.push(ContactReport {
-                name: c.name.clone(),
-                role: ContactRole::Released,
-                in_balance: false,
-                desired_force_local_n: Vector3::zeros(),
-                desired_torque_local_nm: Vector3::zeros(),
-                measured_force_local_n: measured.map(|w| w.force_local_n),
-                measured_torque_local_nm: measured.map(|w| w.torque_local_nm),
-                normal_force_target_n: None,
-                friction_estimate: None,
-                friction_plan: c.friction,
-                patch_position_desired_world_m: goal.translation.vector,
-                patch_position_actual_world_m: pose.translation.vector,
-            });
+            put_report(
+                &mut self.output.contacts,
+                &mut n_reports,
+                &c.name,
+                ContactReport {
+                    name: String::new(),
+                    role: ContactRole::Released,
+                    in_balance: false,
+                    desired_force_local_n: Vector3::zeros(),
+                    desired_torque_local_nm: Vector3::zeros(),
+                    measured_force_local_n: measured.map(|w| w.force_local_n),
+                    measured_torque_local_nm: measured.map(|w| w.torque_local_nm),
+                    normal_force_target_n: None,
+                    friction_estimate: None,
+                    friction_plan: c.friction,
+                    patch_position_desired_world_m: goal.translation.vector,
+                    patch_position_actual_world_m: pose.translation.vector,
+                },
+            );
         }
         // Free limbs hold where they were when the state began.
         for (slot, hold) in self.free_hold.iter().enumerate() {
@@ -826,7 +837,7 @@ impl Controller {
             radius,
             iterations,
         };
-        o.contacts = reports;
+        o.contacts.truncate(n_reports);
         o.base_pose_world = base.pose_world_base;
         o.base_anchor_residual_m = base.anchor_residual_m;
         o.base_tilt_rad = base.tilt_rad;
@@ -994,4 +1005,18 @@ fn blend(
         w += dr * rate;
     }
     (goal, v, w)
+}
+
+/// Writes `report` (named `name`) at index `*n` of `list`, reusing the name buffer there.
+fn put_report(list: &mut Vec<ContactReport>, n: &mut usize, name: &str, mut report: ContactReport) {
+    if let Some(slot) = list.get_mut(*n) {
+        report.name = std::mem::take(&mut slot.name);
+        report.name.clear();
+        report.name.push_str(name);
+        *slot = report;
+    } else {
+        report.name = name.to_owned();
+        list.push(report);
+    }
+    *n += 1;
 }

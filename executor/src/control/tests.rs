@@ -278,6 +278,16 @@ fn admittance_holds_a_10_n_normal_force_on_a_stiffer_spring() {
         press.len()
     );
     assert!(error < 0.5, "{error}");
+    // CoP admittance: the tilt torques follow the Chebyshev QP's (paper §IV).
+    let last = contact(press.last().unwrap(), "RightHandPad").unwrap();
+    let tau = last.measured_torque_local_nm.unwrap();
+    let tau_d = last.desired_torque_local_nm;
+    println!(
+        "CoP: measured τ {:.3?}, desired {:.3?}",
+        tau.xy(),
+        tau_d.xy()
+    );
+    assert!((tau.xy() - tau_d.xy()).norm() < 0.1, "{tau} vs {tau_d}");
 }
 
 #[test]
