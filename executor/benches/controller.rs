@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::{Point3, UnitQuaternion, Vector3};
+use nalgebra::{Point3, Vector3};
 
 use executor::backend::{ForceSensorReading, ImuReading, Sensors};
 use executor::control::{Controller, ControllerSettings, CycleStatus};
@@ -16,16 +16,9 @@ use planner::robot::{
     forward_kinematics, load_robot, Environment, LoadOptions, RobotCollision, RobotData,
 };
 
-fn controller_cycle(c: &mut Criterion) {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let robot = match load_robot(
-        &root.join("environments/robots/hrp4/hrp4.robot.json"),
-        &LoadOptions::default(),
-    ) {
-        Ok(r) => r,
-        Err(e) => panic!("{e}"),
-    };
-    let model = &robot.model;
+/// The example plan from its wiping state on, with `four_contacts` the left hand sliding too
+/// on the wall x = 0.45 m at 15 N (the paper's co-wiping, facts §2).
+fn wiping_plan(root: &Path, four_contacts: bool) -> planner::plan::LoadedPlan {
     let text =
         match std::fs::read_to_string(root.join("planner/src/plan/testdata/example.plan.json")) {
             Ok(t) => t,
@@ -43,10 +36,83 @@ fn controller_cycle(c: &mut Criterion) {
         .position(|s| s.name == "wipe_circle")
         .unwrap_or(0);
     loaded.plan.states.drain(..wipe);
-    let plan = match planner::plan::check_plan(loaded.plan) {
+    if four_contacts {
+        add_left_hand_on_wall(&mut loaded.plan);
+    }
+    match planner::plan::check_plan(loaded.plan) {
         Ok(p) => p,
         Err(e) => panic!("{e}"),
+    }
+}
+
+fn add_left_hand_on_wall(plan: &mut planner::plan::Plan) {
+    use planner::plan::{
+        MotionLimits, NormalForceTarget, PlanContact, PlanContactMode, Trajectory, Waypoint,
     };
+    use planner::scenario::{SurfaceFile, SurfaceShapeFile};
+    let rpy = [0.0, -std::f64::consts::FRAC_PI_2, 0.0];
+    plan.surfaces.push(SurfaceFile {
+        name: "wall".into(),
+        position_world_m: [0.45, 0.35, 1.0],
+        rpy_world_rad: rpy,
+        shape: SurfaceShapeFile::Rectangle {
+            half_extents_m: [0.5, 0.5],
+        },
+        friction: 0.25,
+        limbs: vec!["left_hand".into()],
+    });
+    let state = &mut plan.states[0];
+    let centre = nalgebra::Vector3::new(0.45, 0.35, 1.0);
+    let pose = planner::plan::pose_from_file(centre.into(), rpy);
+    // An 8 cm circle on the wall in the state's duration, waypoints every 0.25 s.
+    let n = (state.duration_s / 0.25).round() as usize;
+    let waypoints = (0..=n)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / n as f64;
+            let p = pose * nalgebra::Point3::new(0.08 * (a.cos() - 1.0), 0.08 * a.sin(), 0.0);
+            Waypoint {
+                time_s: k as f64 * 0.25,
+                position_world_m: p.coords.into(),
+                rpy_world_rad: rpy,
+            }
+        })
+        .collect();
+    state.contacts.push(PlanContact {
+        name: "LeftHandBlock".into(),
+        limb: "left_hand".into(),
+        surface: "wall".into(),
+        position_world_m: centre.into(),
+        rpy_world_rad: rpy,
+        half_extents_m: [0.0375, 0.0375],
+        friction: 0.25,
+        normal_force_bounds_n: None,
+        mode: PlanContactMode::Sliding,
+        force_target_local_n: [0.0, 0.0, 15.0],
+        normal_force: Some(NormalForceTarget {
+            target_n: 15.0,
+            from_n: None,
+            ramp_duration_s: 0.0,
+            tolerance_n: 1.0,
+        }),
+    });
+    state.trajectories.push(Trajectory {
+        contact: "LeftHandBlock".into(),
+        limits: MotionLimits {
+            max_velocity_mps: 0.2,
+            max_acceleration_mps2: 1.0,
+            max_jerk_mps3: 10.0,
+        },
+        waypoints,
+    });
+}
+
+/// A controller in the first state of `plan`, 0.5 s into it, and the sensors it reads there
+/// (the IK posture of the state's stance, each sensor reading its contact's planned force).
+fn setup(
+    robot: &planner::robot::LoadedRobot,
+    plan: planner::plan::LoadedPlan,
+) -> (Controller, Sensors) {
+    let model = &robot.model;
     let state = plan.plan.states[0].clone();
 
     // The robot's posture in that stance (IK), and the sensors it would read there.
@@ -144,17 +210,37 @@ fn controller_cycle(c: &mut Criterion) {
     assert_eq!(out.status, CycleStatus::Running, "{:?}", out.status);
     assert_eq!(out.state_name, "wipe_circle");
     assert_eq!(out.whole_body_status, "optimal");
-    let _ = UnitQuaternion::<f64>::identity();
+    (controller, sensors)
+}
 
-    c.bench_function("controller_cycle_wipe_34dof", |b| {
-        b.iter(|| {
-            let out = controller.cycle(black_box(&sensors));
-            black_box(out.balance.radius);
-        })
-    });
+fn controller_cycle(c: &mut Criterion) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let robot = match load_robot(
+        &root.join("environments/robots/hrp4/hrp4.robot.json"),
+        &LoadOptions::default(),
+    ) {
+        Ok(r) => r,
+        Err(e) => panic!("{e}"),
+    };
+    for (name, four) in [
+        ("controller_cycle_wipe_3_contacts_34dof", false),
+        ("controller_cycle_cowipe_4_contacts_34dof", true),
+    ] {
+        let (mut controller, sensors) = setup(&robot, wiping_plan(&root, four));
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                let out = controller.cycle(black_box(&sensors));
+                black_box(out.balance.radius);
+            })
+        });
+        report(name, &controller);
+    }
+}
+
+fn report(name: &str, controller: &Controller) {
     let t = controller.output().timings;
     println!(
-        "last cycle: estimator {:.1} µs, fsm {:.1} µs, Chebyshev {:.1} µs, whole-body {:.1} µs, total {:.1} µs",
+        "{name}, last cycle: estimator {:.1} µs, fsm {:.1} µs, Chebyshev {:.1} µs, whole-body {:.1} µs, total {:.1} µs",
         t.estimator_s * 1e6,
         t.fsm_s * 1e6,
         t.balance_s * 1e6,
