@@ -595,11 +595,22 @@ impl Controller {
             };
             let (f_des, tau_des, in_balance) = self.desired[k];
             let measured = self.measured[slot];
-            let f_target = normal_force_target_n(c, t_state).unwrap_or(if in_balance {
-                f_des.z
-            } else {
-                c.force_target_local_n[2]
+            // The force to regulate: a landing contact aims at its completion's force (the
+            // guarded approach of facts §2, "lower until 10 N"), then the regulated target, the
+            // Chebyshev QP's normal force, the plan's.
+            let completion_target = state.completion.iter().find_map(|k| match k {
+                planner::plan::Completion::NormalForceReached {
+                    contact, target_n, ..
+                } if role == ContactRole::Approach && contact == &c.name => Some(*target_n),
+                _ => None,
             });
+            let f_target = completion_target
+                .or_else(|| normal_force_target_n(c, t_state))
+                .unwrap_or(if in_balance {
+                    f_des.z
+                } else {
+                    c.force_target_local_n[2]
+                });
             frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
             let e_pos = goal.translation.vector - pose.translation.vector;
             let e_rot = (goal.rotation * pose.rotation.inverse()).scaled_axis();
