@@ -2,8 +2,10 @@
 //! admittance, trajectory and posture tasks) for the 34-DoF HRP-4-class robot, in the example
 //! plan's wiping state: both feet held, the right hand sliding on a 50° board at 15 N.
 
+use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Point3, Vector3};
@@ -213,6 +215,28 @@ fn setup(
     (controller, sensors)
 }
 
+/// Counts heap allocations, to report how many one cycle makes.
+struct CountingAllocator;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
 fn controller_cycle(c: &mut Criterion) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let robot = match load_robot(
@@ -227,6 +251,12 @@ fn controller_cycle(c: &mut Criterion) {
         ("controller_cycle_cowipe_4_contacts_34dof", true),
     ] {
         let (mut controller, sensors) = setup(&robot, wiping_plan(&root, four));
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        for _ in 0..100 {
+            black_box(controller.cycle(&sensors));
+        }
+        let per_cycle = (ALLOCATIONS.load(Ordering::Relaxed) - before) as f64 / 100.0;
+        println!("{name}: {per_cycle:.1} heap allocations per cycle");
         c.bench_function(name, |b| {
             b.iter(|| {
                 let out = controller.cycle(black_box(&sensors));

@@ -39,6 +39,8 @@ pub struct OnlineBalance {
     /// Per contact: sliding in the last solve, for the warm-start check.
     signature: Vec<(usize, bool)>,
     new_signature: Vec<(usize, bool)>,
+    /// The previous active set, the warm start.
+    warm: Vec<usize>,
 }
 
 impl OnlineBalance {
@@ -58,6 +60,7 @@ impl OnlineBalance {
             plan_bounds: Vec::new(),
             signature: Vec::new(),
             new_signature: Vec::new(),
+            warm: Vec::new(),
         })
     }
 
@@ -134,15 +137,11 @@ impl OnlineBalance {
                 target_world: com_target_world_m,
             },
         )?;
-        let warm_start = if warm {
-            Some(std::mem::take(&mut self.result.active_set))
-        } else {
-            None
-        };
+        self.warm.clone_from(&self.result.active_set);
         self.qp.solve_into(
             &stance,
             &mut self.solver,
-            warm_start.as_deref(),
+            warm.then_some(self.warm.as_slice()),
             &mut self.result,
         );
         Ok(&self.result)

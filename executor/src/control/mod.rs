@@ -11,6 +11,35 @@
 //! - [`friction`]: online friction estimation (eq. 40–42).
 //! - [`safety`]: stop and hold, with a reason.
 //! - [`Controller`] ties them together; [`run`] drives a [`crate::backend::Robot`].
+//!
+//! Use:
+//!
+//! ```text
+//! let robot = planner::robot::load_robot(description_path, &LoadOptions::default())?;
+//! let plan = planner::plan::load_plan_file(plan_path)?;
+//! let mut controller = Controller::new(&robot.model, &robot.description, plan,
+//!                                      ControllerSettings::default())?;
+//! // The backend's joint_names() must equal controller.joint_names() (the model's actuated
+//! // joints in model order) and its control_period_s() the settings' (5 ms).
+//! let summary = run(&mut backend, &mut controller, &RunOptions::default(), |out| log(out))?;
+//! // or, cycle by cycle: let out: &CycleOutput = controller.cycle(&sensors);
+//! //                     backend.write_targets(&out.targets)?;
+//! ```
+//!
+//! Every cycle reads only the [`crate::backend::Sensors`] (encoders, F/T in their own frames,
+//! IMU), the plan and the robot model. Per contact the roles are ([`ContactRole`]): fixed
+//! contacts without a regulated force are *held* (hard equality rows; the base estimate is
+//! anchored on them); fixed contacts with a regulated force and sliding contacts get normal and
+//! CoP admittance plus tangential tracking; an added contact swings on its trajectory and then
+//! approaches under admittance until its completion force; a removed one lifts off
+//! ([`ControllerSettings::release_lift_m`]); limbs without contact hold their pose.
+//!
+//! Allocation: the estimator, the plan runner, the whole-body QP and the reports reuse their
+//! buffers. The only heap allocations of a cycle (16 with three contacts, 18 with four:
+//! counted by the bench's allocator and traced to their caller) are in building the planner's
+//! validated `Stance` for the Chebyshev QP: `Stance::new` takes its contacts by value (a clone
+//! with their names) and its validation formats field names. Removing them needs a planner API
+//! (a stance updated in place).
 
 pub mod balance;
 mod controller;

@@ -5,7 +5,7 @@ use super::error::ControlError;
 /// Every gain, weight and threshold of the controller (SI units, in the names).
 ///
 /// The paper (Samadi 2021, §IV) gives no gains for its admittance and whole-body tasks (it
-/// cites Caron et al. 2019, its ref. [25]); the defaults here are ours, chosen for a 5 ms
+/// cites Caron et al. 2019, its ref. \[25\]); the defaults here are ours, chosen for a 5 ms
 /// cycle. The admittance loop `v = K (f_d − f_m)` against a contact of stiffness `k` is a
 /// discrete integrator with pole `1 − K k dt`: it is stable for `K k dt < 2` and critically
 /// fast at `K k dt = 1`, so `K` must be matched to the contact's stiffness as seen through the
