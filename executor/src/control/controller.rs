@@ -808,7 +808,11 @@ impl Controller {
         }
         let state = &self.plan.plan.states[state_index];
 
-        // 7. Targets: integrate the commanded posture, or hold.
+        // 7. Targets: integrate the commanded posture, or hold. The integration starts from the
+        //    last *targets*, not the encoders: a position-controlled joint lags its target by
+        //    what its servo needs to carry the load, and restarting from the encoders every
+        //    cycle would drop that offset (the robot would sag). The tasks see the measured
+        //    state, so the lag is corrected through them.
         let hold = self.safety.stopped().is_some() || fsm_status != FsmStatus::Running;
         if !hold {
             let v = self.wbc.velocity();

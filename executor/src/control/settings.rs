@@ -11,7 +11,11 @@ use super::error::ControlError;
 /// fast at `K k dt = 1`, so `K` must be matched to the contact's stiffness as seen through the
 /// joint servos: with the default `K_f = 0.002 m/(s·N)` at 5 ms the loop is critically fast at
 /// `k = 10⁵ N/m` and unstable beyond `2·10⁵ N/m`.
-#[derive(Clone, Debug, PartialEq)]
+///
+/// Readable from JSON (`serde`): every field optional (the defaults below), unknown fields
+/// rejected.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ControllerSettings {
     /// The control period `dt`, s (5 ms on HRP-4); [`run`](super::run) checks it against the
     /// backend's.
