@@ -539,3 +539,58 @@ fn measured_patch_forces_are_the_springs_and_a_tilted_imu_stops_the_motion() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn a_board_closer_than_planned_is_hit_and_the_force_bound_stops_the_motion() {
+    // The board is 3 cm nearer than the plan says: the swing (no admittance yet) runs into it
+    // and the hand's normal force passes the plan's 100 N bound (+ tolerance).
+    let plan = example_plan();
+    let mut surface = board(&plan, 1.0, 2e4);
+    let normal = surface.pose_world_surface.rotation * nalgebra::Vector3::z();
+    surface.pose_world_surface.translation.vector += normal * 0.03;
+    let mut robot = robot_for(&plan, vec![surface]);
+    let (summary, outputs) = run_collect(&mut robot, plan, ControllerSettings::default());
+    match &summary.status {
+        CycleStatus::SafetyStop(StopReason::ForceOutOfBounds { contact, detail }) => {
+            assert_eq!(contact, "RightHandPad");
+            assert!(detail.contains("100"), "{detail}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let stop = outputs.iter().position(|o| o.status.is_final()).unwrap();
+    assert_eq!(outputs[stop].state_name, "right_hand_to_board");
+}
+
+#[test]
+fn a_stance_that_cannot_balance_stops_before_it_moves() {
+    // The wiping state with nearly frictionless feet: the hand's 15 N of sliding friction
+    // cannot be balanced, the Chebyshev QP is infeasible as soon as the wipe starts.
+    let mut plan = example_plan();
+    let k = plan
+        .plan
+        .states
+        .iter()
+        .position(|s| s.name == "wipe_circle")
+        .unwrap();
+    for c in &mut plan.plan.states[k].contacts {
+        if c.limb.ends_with("foot") {
+            c.friction = 0.001;
+        }
+    }
+    let plan = planner::plan::check_plan(plan.plan).unwrap();
+    let mut robot = robot_for(&plan, vec![board(&plan, 1.0, 2e4)]);
+    let (summary, outputs) = run_collect(&mut robot, plan, ControllerSettings::default());
+    match &summary.status {
+        CycleStatus::SafetyStop(StopReason::BalanceInfeasible { detail }) => {
+            assert!(detail.contains("wipe_circle"), "{detail}")
+        }
+        other => panic!("{other:?}"),
+    }
+    let stop = outputs.iter().position(|o| o.status.is_final()).unwrap();
+    assert!(outputs[stop].balance.radius < 0.0);
+    assert!(
+        outputs[stop].time_in_state_s < 0.05,
+        "{}",
+        outputs[stop].time_in_state_s
+    );
+}
