@@ -10,6 +10,7 @@ use planner::plan::{LoadedPlan, PlanContact, PlanContactMode};
 use planner::qp::QpStatus;
 use planner::robot::{com_jacobian, frame_jacobian, FrameId, RobotDescription, RobotModel};
 
+use super::admittance;
 use super::balance::{BalanceContactInput, OnlineBalance};
 use super::error::ControlError;
 use super::estimator::{Anchor, PatchWrench, StateEstimator};
@@ -44,6 +45,9 @@ struct JointSlot {
 /// Below this measured normal force a patch is treated as not touching: its tilt is tracked
 /// by pose, not by CoP admittance, N.
 const TOUCH_FORCE_N: f64 = 1.0;
+
+/// How far the admittance's reference height may run ahead of the patch, m.
+const ADMITTANCE_WINDOW_M: f64 = 0.01;
 
 /// The whole-body admittance controller of Samadi 2021, §IV, running one plan.
 #[derive(Debug)]
@@ -639,52 +643,41 @@ impl Controller {
                 ];
                 let mut weight = [s.trajectory_weight; 6];
                 if role != ContactRole::Swing {
-                    // Normal admittance: v_n = −K_f (f_d − f_m) along the patch z (into the
-                    // robot; pressing is −z). Samadi 2021 §IV, after Caron et al. 2019.
-                    //
-                    // As in mc_rtc's admittance task, the admittance velocity moves a reference
-                    // height `h_ref` of the patch along the goal's normal, and the task tracks
-                    // it: `v_n* = v_adm + K (h_ref − h)`. The reference keeps moving until the
-                    // force error is zero, so the competing tasks (posture, CoM) cannot leave a
-                    // steady-state force error as a pure velocity task would.
+                    // Normal admittance along the patch z, tracked through its integrating
+                    // reference height; CoP admittance once touching (`admittance`).
                     let f_n = measured.map_or(0.0, |w| w.force_local_n.z);
-                    let v_adm = -(s.force_admittance_mps_per_n * (f_target - f_n))
-                        .clamp(-s.max_admittance_speed_mps, s.max_admittance_speed_mps);
+                    let v_adm = admittance::normal_velocity_mps(
+                        s.force_admittance_mps_per_n,
+                        f_target,
+                        f_n,
+                        s.max_admittance_speed_mps,
+                    );
                     let normal = goal.rotation * Vector3::z();
                     let height = normal.dot(&(pose.translation.vector - goal.translation.vector));
-                    let h_ref = self.normal_ref_m[slot].get_or_insert(height);
-                    *h_ref += v_adm * dt;
-                    // Anti-windup: the reference stays within a step of the patch.
-                    *h_ref = h_ref.clamp(height - 0.01, height + 0.01);
-                    let track = (*h_ref - height) * s.trajectory_gain_per_s;
                     // The local z row: the patch normal is the goal's to within the tilt.
-                    target[2] = v_adm + track;
+                    target[2] = admittance::track_reference_height(
+                        &mut self.normal_ref_m[slot],
+                        height,
+                        v_adm,
+                        dt,
+                        s.trajectory_gain_per_s,
+                        ADMITTANCE_WINDOW_M,
+                    );
                     weight[2] = s.admittance_weight;
-                    // CoP admittance: ω_x,y = −K_τ (τ_d − τ_m) once touching (more τ_x needs
-                    // more pressure at +y: turn the +y edge into the surface, ω_x < 0).
                     if let Some(w) = measured.filter(|w| w.force_local_n.z > TOUCH_FORCE_N) {
-                        for axis in 0..2 {
-                            target[3 + axis] = -(s.torque_admittance_radps_per_nm
-                                * (tau_des[axis] - w.torque_local_nm[axis]))
-                                .clamp(
-                                    -s.max_admittance_angular_speed_radps,
-                                    s.max_admittance_angular_speed_radps,
-                                );
-                            weight[3 + axis] = s.admittance_weight;
-                        }
+                        let omega = admittance::cop_angular_velocity_radps(
+                            s.torque_admittance_radps_per_nm,
+                            &tau_des,
+                            &w.torque_local_nm,
+                            s.max_admittance_angular_speed_radps,
+                        );
+                        target[3] = omega[0];
+                        target[4] = omega[1];
+                        weight[3] = s.admittance_weight;
+                        weight[4] = s.admittance_weight;
                     }
                 }
-                for row in 0..6 {
-                    let (lin, ang) = (row < 3, row % 3);
-                    for col in 0..self.jac.ncols() {
-                        let v = if lin {
-                            Vector3::new(self.jac[(0, col)], self.jac[(1, col)], self.jac[(2, col)])
-                        } else {
-                            Vector3::new(self.jac[(3, col)], self.jac[(4, col)], self.jac[(5, col)])
-                        };
-                        self.jac_local[(row, col)] = (r_inv * v)[ang];
-                    }
-                }
+                rotate_rows_into(&self.jac, &r_inv, &mut self.jac_local);
                 self.wbc.add_task_rows(&self.jac_local, &target, &weight);
             }
             let slot_friction = self.friction[slot]
@@ -1034,4 +1027,22 @@ fn put_report(list: &mut Vec<ContactReport>, n: &mut usize, name: &str, mut repo
         list.push(report);
     }
     *n += 1;
+}
+
+/// `out = [Rᵀ J_lin; Rᵀ J_ang]`: a world-aligned 6 × nv Jacobian in the patch frame
+/// (`r_inv = Rᵀ`), so that each local axis is one task row.
+fn rotate_rows_into(
+    jac: &Matrix6xX<f64>,
+    r_inv: &nalgebra::UnitQuaternion<f64>,
+    out: &mut Matrix6xX<f64>,
+) {
+    let r = r_inv.to_rotation_matrix();
+    for col in 0..jac.ncols() {
+        let lin = r * Vector3::new(jac[(0, col)], jac[(1, col)], jac[(2, col)]);
+        let ang = r * Vector3::new(jac[(3, col)], jac[(4, col)], jac[(5, col)]);
+        for a in 0..3 {
+            out[(a, col)] = lin[a];
+            out[(3 + a, col)] = ang[a];
+        }
+    }
 }

@@ -7,6 +7,7 @@
 //!   contact wrenches at the patches.
 //! - [`fsm`]: the plan runner (states, completion, trajectories, force ramps).
 //! - [`balance`]: the online Chebyshev QP (estimated friction, warm start).
+//! - [`admittance`]: wrench errors to contact-surface velocities (normal force, CoP).
 //! - [`wbc`]: the whole-body QP.
 //! - [`friction`]: online friction estimation (eq. 40–42).
 //! - [`safety`]: stop and hold, with a reason.
@@ -41,6 +42,7 @@
 //! with their names) and its validation formats field names. Removing them needs a planner API
 //! (a stance updated in place).
 
+pub mod admittance;
 pub mod balance;
 mod controller;
 mod error;
