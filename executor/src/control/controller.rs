@@ -881,6 +881,20 @@ impl Controller {
         for (k, c) in state.contacts.iter().enumerate() {
             let slot = self.slots[state_index][k];
             let Some(w) = self.measured[slot] else {
+                // A force-controlled contact without a (finite) reading cannot be controlled.
+                if c.normal_force.is_some() || c.mode == PlanContactMode::Sliding {
+                    let sensor = self.surfaces[slot]
+                        .sensor
+                        .as_ref()
+                        .map_or("none", |(n, _)| n.as_str());
+                    self.safety.trip(
+                        time,
+                        StopReason::ForceOutOfBounds {
+                            contact: c.name.clone(),
+                            detail: format!("no finite reading from force sensor `{sensor}`"),
+                        },
+                    );
+                }
                 continue;
             };
             let f_n = w.force_local_n.z;

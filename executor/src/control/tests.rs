@@ -594,3 +594,34 @@ fn a_stance_that_cannot_balance_stops_before_it_moves() {
         outputs[stop].time_in_state_s
     );
 }
+
+#[test]
+fn a_sliding_contact_whose_sensor_goes_silent_stops_the_motion() {
+    let plan = example_plan();
+    let mut robot = robot_for(&plan, vec![board(&plan, 1.0, 2e4)]);
+    let mut controller = controller_for(plan, ControllerSettings::default());
+    loop {
+        let sensors = crate::backend::Robot::read_sensors(&mut robot)
+            .unwrap()
+            .clone();
+        let out = controller.cycle(&sensors).clone();
+        assert_eq!(out.status, CycleStatus::Running, "{:?}", out.status);
+        crate::backend::Robot::write_targets(&mut robot, &out.targets).unwrap();
+        if out.state_name == "wipe_circle" && out.time_in_state_s > 0.5 {
+            break;
+        }
+    }
+    let mut sensors = crate::backend::Robot::read_sensors(&mut robot)
+        .unwrap()
+        .clone();
+    sensors
+        .force_sensors
+        .retain(|s| s.name != "RightHandForceSensor");
+    match &controller.cycle(&sensors).status {
+        CycleStatus::SafetyStop(StopReason::ForceOutOfBounds { contact, detail }) => {
+            assert_eq!(contact, "RightHandPad");
+            assert!(detail.contains("RightHandForceSensor"), "{detail}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
