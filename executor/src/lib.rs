@@ -9,6 +9,7 @@
 pub use planner::balance;
 
 pub mod backend;
+pub mod control;
 pub mod log;
 pub mod sim;
 pub mod udp;

@@ -1,0 +1,72 @@
+//! The whole-body admittance controller (Samadi 2021, §III–IV): every 5 ms, from the sensors
+//! only, estimate the base, run the plan's state machine, balance the current contact set with
+//! the Chebyshev QP, turn its CoM and wrenches into tasks (CoM, admittance, trajectories,
+//! posture) of a velocity-level whole-body QP, and send joint position targets.
+//!
+//! - [`estimator`]: base pose from the IMU tilt and the kinematics anchored on fixed contacts;
+//!   contact wrenches at the patches.
+//! - [`fsm`]: the plan runner (states, completion, trajectories, force ramps).
+//! - [`balance`]: the online Chebyshev QP (estimated friction, warm start).
+//! - [`admittance`]: wrench errors to contact-surface velocities (normal force, CoP).
+//! - [`wbc`]: the whole-body QP.
+//! - [`friction`]: online friction estimation (eq. 40–42).
+//! - [`safety`]: stop and hold, with a reason.
+//! - [`Controller`] ties them together; [`run`] drives a [`crate::backend::Robot`].
+//!
+//! Use:
+//!
+//! ```text
+//! let robot = planner::robot::load_robot(description_path, &LoadOptions::default())?;
+//! let plan = planner::plan::load_plan_file(plan_path)?;
+//! let mut controller = Controller::new(&robot.model, &robot.description, plan,
+//!                                      ControllerSettings::default())?;
+//! // The backend's joint_names() must equal controller.joint_names() (the model's actuated
+//! // joints in model order) and its control_period_s() the settings' (5 ms).
+//! let summary = run(&mut backend, &mut controller, &RunOptions::default(), |out| log(out))?;
+//! // or, cycle by cycle: let out: &CycleOutput = controller.cycle(&sensors);
+//! //                     backend.write_targets(&out.targets)?;
+//! ```
+//!
+//! Every cycle reads only the [`crate::backend::Sensors`] (encoders, F/T in their own frames,
+//! IMU), the plan and the robot model. Per contact the roles are ([`ContactRole`]): fixed
+//! contacts without a regulated force are *held* (hard equality rows; the base estimate is
+//! anchored on them); fixed contacts with a regulated force and sliding contacts get normal and
+//! CoP admittance plus tangential tracking; an added contact swings on its trajectory and then
+//! approaches under admittance until its completion force; a removed one lifts off
+//! ([`ControllerSettings::release_lift_m`]); limbs without contact hold their pose.
+//!
+//! Allocation: the estimator, the plan runner, the whole-body QP and the reports reuse their
+//! buffers. The only heap allocations of a cycle (16 with three contacts, 18 with four:
+//! counted by the bench's allocator and traced to their caller) are in building the planner's
+//! validated `Stance` for the Chebyshev QP: `Stance::new` takes its contacts by value (a clone
+//! with their names) and its validation formats field names. Removing them needs a planner API
+//! (a stance updated in place).
+
+pub mod admittance;
+pub mod balance;
+mod controller;
+mod error;
+pub mod estimator;
+pub mod friction;
+pub mod fsm;
+mod output;
+mod run;
+pub mod safety;
+mod settings;
+pub mod wbc;
+
+#[cfg(test)]
+pub(crate) mod test_robot;
+#[cfg(test)]
+pub(crate) mod test_support;
+#[cfg(test)]
+mod tests;
+
+pub use controller::Controller;
+pub use error::ControlError;
+pub use output::{
+    BalanceReport, ContactReport, ContactRole, CycleOutput, CycleStatus, StageTimings,
+};
+pub use run::{run, RunOptions, RunSummary};
+pub use safety::StopReason;
+pub use settings::ControllerSettings;
