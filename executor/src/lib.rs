@@ -10,6 +10,7 @@ pub use planner::balance;
 
 pub mod backend;
 pub mod control;
+pub mod execution;
 pub mod log;
 pub mod sim;
 pub mod udp;

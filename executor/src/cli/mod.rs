@@ -7,6 +7,7 @@ mod summary;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Args, Parser, Subcommand};
 
@@ -84,6 +85,21 @@ pub enum CliError {
     Plan(#[from] planner::Error),
     #[error("{0}")]
     Other(String),
+}
+
+/// Raised by Ctrl-C (SIGINT): a running plan stops after the current cycle, the robot holds its
+/// last targets and the log is closed properly.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// The Ctrl-C flag, with its handler installed (once).
+pub fn interrupt_flag() -> &'static AtomicBool {
+    static INSTALL: std::sync::Once = std::sync::Once::new();
+    INSTALL.call_once(|| {
+        if let Err(e) = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::Relaxed)) {
+            eprintln!("executor: warning: Ctrl-C will not stop the run cleanly: {e}");
+        }
+    });
+    &INTERRUPTED
 }
 
 pub fn run(cli: Cli) -> Result<Outcome, CliError> {

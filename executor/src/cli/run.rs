@@ -1,11 +1,21 @@
-//! `executor run PLAN [--log OUT.mcap] [--plots DIR]`: argument parsing and the entry point
-//! the integration wires to the controller and the simulator.
+//! `executor run PLAN [--robot sim|udp://HOST:PORT] [--log OUT.mcap] [--plots DIR]`: the plan
+//! executed by the whole-body admittance controller on the simulator (default) or on the robot
+//! over its UDP link, every cycle logged, then the end-of-run summary (from the log read back)
+//! and the plots.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 
-use super::{CliError, Outcome};
+use executor::control::{Controller, ControllerSettings, CycleStatus, RunOptions, RunSummary};
+use executor::execution::{execute, first_state_configuration, move_to_posture, CycleLogger};
+use executor::log::{plot::plot_log, read_log, summarize, Recorder, RunBackend, RunInfo};
+use executor::sim::{SimEnvironment, SimOptions, SimRobot};
+use executor::udp::{LinkModel, UdpRobot, UdpRobotOptions};
+use planner::plan::{load_plan_file, LoadedPlan};
+use planner::robot::{description_file, load_robot, LoadOptions};
+
+use super::{interrupt_flag, CliError, Outcome};
 
 /// Arguments of `executor run`.
 #[derive(Debug, Args)]
@@ -13,31 +23,237 @@ pub struct RunArgs {
     /// The plan to execute (`multicontact.plan/1`, schema in plans/plan.schema.json).
     #[arg(value_name = "PLAN")]
     pub plan: PathBuf,
-    /// Write the run log (MCAP; open it in Foxglove, or with `executor summary` / `plot`).
+    /// Where to run: `sim` (rapier, the default) or `udp://HOST[:PORT]` (HRP-4's mc_udp link;
+    /// `udp://HOST` uses the robot's split ports 4444/4445).
+    #[arg(long, value_name = "sim|udp://HOST:PORT", default_value = "sim")]
+    pub robot: String,
+    /// With `--robot udp://…`: run the whole controller on the live sensors but send the
+    /// measured joint angles back (the robot holds).
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Robot directory holding one `*.robot.json` (default: the plan's `robot`).
+    #[arg(long, value_name = "DIR")]
+    pub robot_model: Option<PathBuf>,
+    /// Simulator only: set an environment surface's friction coefficient, overriding the
+    /// plan's (`SURFACE=MU`, repeatable), e.g. to check that a plan run on a slipperier floor
+    /// than it assumed ends in a safety stop.
+    #[arg(long = "friction", value_name = "SURFACE=MU")]
+    pub friction: Vec<String>,
+    /// Write the run log here (MCAP; open it in Foxglove, or with `executor summary` / `plot`).
+    /// Default: `target/runs/<plan name>.mcap`.
     #[arg(long, value_name = "OUT.mcap")]
     pub log: Option<PathBuf>,
     /// Also draw the run's plots into this directory.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
+    /// Give up after this much robot time, s.
+    #[arg(long, value_name = "S", default_value_t = 600.0)]
+    pub max_duration_s: f64,
+    /// With `--robot udp://…`: speed of the initial move from the measured posture to the
+    /// plan's first posture, rad/s (of the joint that moves most).
+    #[arg(long, value_name = "RAD_PER_S", default_value_t = 0.1)]
+    pub start_speed_radps: f64,
 }
 
-/// Runs `executor run`. Checks the plan file (bad input names the file, line, column and field),
-/// then, until the controller and the simulator are wired here, reports that it cannot run it.
-///
-/// The wiring replaces the part after the plan check: build the simulator and the controller,
-/// create an [`executor::log::Recorder`] on `args.log`, run the cycles writing records, `finish`
-/// the recorder, print [`executor::log::summarize`] of the log read back, draw
-/// [`executor::log::plot::plot_log`] into `args.plots`, and return `Outcome::Ok` when the
-/// summary's outcome is completed, `Outcome::PlanFailed` otherwise.
+/// Runs `executor run`.
 pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
-    let _plan = planner_plan(&args.plan)?;
-    Err(CliError::Other(format!(
-        "{}: executor run is not wired yet (the controller and simulator are not connected to the command line); \
-         `executor summary` and `executor plot` read existing logs",
-        args.plan.display()
-    )))
+    let plan = load_plan_file(&args.plan)?;
+    let robot_dir = match (&args.robot_model, &plan.plan.robot) {
+        (Some(dir), _) => dir.clone(),
+        (None, Some(dir)) => PathBuf::from(dir),
+        (None, None) => {
+            return Err(CliError::Other(format!(
+                "{}: robot: the plan names no robot directory; pass --robot-model DIR",
+                args.plan.display()
+            )))
+        }
+    };
+    let robot = load_robot(&description_file(&robot_dir)?, &LoadOptions::default())
+        .map_err(|e| CliError::Other(format!("{}: {e}", robot_dir.display())))?;
+    if !(args.max_duration_s.is_finite() && args.max_duration_s > 0.0) {
+        return Err(CliError::Other(format!(
+            "--max-duration-s {}: must be finite and > 0",
+            args.max_duration_s
+        )));
+    }
+    let log_path = args.log.clone().unwrap_or_else(|| {
+        Path::new("target")
+            .join("runs")
+            .join(format!("{}.mcap", plan.plan.name))
+    });
+    if let Some(parent) = log_path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .map_err(|e| CliError::Other(format!("{}: {e}", parent.display())))?;
+    }
+    let controller = Controller::new(
+        &robot.model,
+        &robot.description,
+        plan.clone(),
+        ControllerSettings::default(),
+    )
+    .map_err(|e| CliError::Other(format!("{}: {e}", args.plan.display())))?;
+    let q0 = first_state_configuration(&robot, &plan)
+        .map_err(|e| CliError::Other(format!("{}: {e}", args.plan.display())))?;
+
+    let options = RunOptions {
+        hold_after_end_s: 1.0,
+        max_duration_s: args.max_duration_s,
+    };
+    let stop = interrupt_flag();
+    let summary = if args.robot == "sim" {
+        if args.dry_run {
+            return Err(CliError::Other(
+                "--dry-run: only with --robot udp://… (the simulator has nothing to protect)"
+                    .into(),
+            ));
+        }
+        let mut sim_options = SimOptions::default();
+        for spec in &args.friction {
+            let (surface, mu) = parse_friction(spec)?;
+            sim_options.friction_override.insert(surface, mu);
+        }
+        let environment = SimEnvironment::from_plan(&plan);
+        let mut sim = SimRobot::new(&robot, &environment, &q0, sim_options)
+            .map_err(|e| CliError::Other(format!("simulator: {e}")))?;
+        let mut logger = logger(
+            &log_path,
+            &plan,
+            &robot_dir,
+            RunBackend::Simulation,
+            &controller,
+        )?;
+        let mut controller = controller;
+        let result = execute(
+            &mut sim,
+            &mut controller,
+            &mut logger,
+            |s: &SimRobot| Some(s.ground_truth()),
+            &options,
+            stop,
+        );
+        finish(logger, result)?
+    } else if args.robot.starts_with("udp://") {
+        if !args.friction.is_empty() {
+            return Err(CliError::Other(
+                "--friction: only with the simulator".into(),
+            ));
+        }
+        let link = LinkModel::from_robot(&robot);
+        let mut hrp4 = UdpRobot::connect_to(
+            &args.robot,
+            link,
+            UdpRobotOptions {
+                dry_run: args.dry_run,
+                ..Default::default()
+            },
+        )
+        .map_err(|e| CliError::Other(format!("--robot {}: {e}", args.robot)))?;
+        let start_joints: Vec<f64> = robot.model.actuated_joints().map(|j| q0[j.idx_q]).collect();
+        let motion = move_to_posture(&mut hrp4, &start_joints, args.start_speed_radps, stop)
+            .map_err(|e| {
+                CliError::Other(format!(
+                    "--robot {}: moving to the start posture: {e}",
+                    args.robot
+                ))
+            })?;
+        eprintln!(
+            "executor: moved to the plan's first posture ({:.3} rad in {:.1} s)",
+            motion.largest_move_rad, motion.duration_s
+        );
+        let mut logger = logger(
+            &log_path,
+            &plan,
+            &robot_dir,
+            RunBackend::Robot {
+                link: args.robot.clone(),
+            },
+            &controller,
+        )?;
+        let mut controller = controller;
+        let result = execute(
+            &mut hrp4,
+            &mut controller,
+            &mut logger,
+            |_| None,
+            &options,
+            stop,
+        );
+        eprintln!("executor: link: {}", hrp4.stats());
+        finish(logger, result)?
+    } else {
+        return Err(CliError::Other(format!(
+            "--robot {}: expected `sim` or `udp://HOST[:PORT]`",
+            args.robot
+        )));
+    };
+
+    // The summary and the plots come from the log read back, not from the controller.
+    let file = read_log(&log_path)?;
+    let report = summarize(&file);
+    println!("{report}");
+    println!("log: {}", log_path.display());
+    if let Some(dir) = &args.plots {
+        let pngs = plot_log(&file, dir)?;
+        println!("plots: {} PNG files in {}", pngs.len(), dir.display());
+    }
+    Ok(match summary.status {
+        CycleStatus::Completed if report.outcome.is_completed() => Outcome::Ok,
+        _ => Outcome::PlanFailed,
+    })
 }
 
-fn planner_plan(path: &std::path::Path) -> Result<planner::plan::LoadedPlan, CliError> {
-    Ok(planner::plan::load_plan_file(path)?)
+fn logger<'p>(
+    path: &Path,
+    plan: &'p LoadedPlan,
+    robot_dir: &Path,
+    backend: RunBackend,
+    controller: &Controller,
+) -> Result<CycleLogger<'p>, CliError> {
+    let recorder = Recorder::create(
+        path,
+        &RunInfo {
+            plan_name: plan.plan.name.clone(),
+            plan_state_count: plan.plan.states.len(),
+            robot: robot_dir.display().to_string(),
+            backend,
+            control_period_s: controller.settings().control_period_s,
+            joint_names: controller.joint_names().to_vec(),
+        },
+    )?;
+    Ok(CycleLogger::new(recorder, plan))
+}
+
+/// Closes the log whatever happened, then reports the run's error if there was one.
+fn finish(
+    logger: CycleLogger<'_>,
+    result: Result<RunSummary, executor::execution::ExecutionError>,
+) -> Result<RunSummary, CliError> {
+    let closed = logger.finish();
+    closed?;
+    Ok(result.unwrap_or_else(|e| {
+        // The robot stopped answering, the link broke or the log failed mid-run: the plan
+        // failed (exit 1); the log holds what happened until then.
+        eprintln!("executor: run stopped: {e}");
+        RunSummary {
+            status: CycleStatus::Failed {
+                state: String::new(),
+                reason: e.to_string(),
+            },
+            cycles: 0,
+            duration_s: 0.0,
+        }
+    }))
+}
+
+/// `SURFACE=MU` with μ finite and ≥ 0.
+fn parse_friction(spec: &str) -> Result<(String, f64), CliError> {
+    let bad = |problem: &str| CliError::Other(format!("--friction {spec}: {problem}"));
+    let (surface, mu) = spec
+        .split_once('=')
+        .ok_or_else(|| bad("expected SURFACE=MU"))?;
+    let mu: f64 = mu.trim().parse().map_err(|_| bad("μ is not a number"))?;
+    if !(mu.is_finite() && mu >= 0.0) {
+        return Err(bad("μ must be finite and ≥ 0"));
+    }
+    Ok((surface.trim().to_string(), mu))
 }

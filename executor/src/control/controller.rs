@@ -6,7 +6,7 @@ use std::time::Instant;
 use nalgebra::{DVector, Isometry3, Matrix3xX, Matrix6xX, Point3, Vector2, Vector3};
 
 use planner::balance::{BalanceStatus, ChebyshevSettings};
-use planner::plan::{LoadedPlan, PlanContact, PlanContactMode};
+use planner::plan::{LoadedPlan, PlanContact, PlanContactMode, StateKind};
 use planner::qp::QpStatus;
 use planner::robot::{com_jacobian, frame_jacobian, FrameId, RobotDescription, RobotModel};
 
@@ -91,6 +91,10 @@ pub struct Controller {
     base_reference: Option<nalgebra::UnitQuaternion<f64>>,
     /// The state whose entry offsets were taken.
     entered: Option<usize>,
+    /// The CoM the CoM task tracks: the Chebyshev CoM, approached at a bounded speed.
+    com_reference: Option<Vector3<f64>>,
+    /// Since when the current state (one that removes a contact) waits for the CoM to settle.
+    settling_since: Option<f64>,
     /// Desired (force, torque, in balance) per contact of the current state.
     desired: Vec<(Vector3<f64>, Vector3<f64>, bool)>,
     output: CycleOutput,
@@ -244,6 +248,8 @@ impl Controller {
             free_hold: vec![None; n_surfaces],
             normal_ref_m: vec![None; n_surfaces],
             entered: None,
+            com_reference: None,
+            settling_since: None,
             base_reference: None,
             model: model.clone(),
             plan,
@@ -387,6 +393,9 @@ impl Controller {
         }
         if self.entered != Some(state_index) {
             self.entered = Some(state_index);
+            self.settling_since = (self.plan.plan.states[state_index].kind
+                == StateKind::RemoveContact)
+                .then_some(time);
             self.offsets.iter_mut().for_each(|o| *o = None);
             self.normal_ref_m.iter_mut().for_each(|o| *o = None);
             let state = &self.plan.plan.states[state_index];
@@ -506,6 +515,43 @@ impl Controller {
                 com_plan.coords,
             ),
         };
+        // The CoM reference approaches the Chebyshev CoM at a bounded speed.
+        let max_step = self.settings.com_reference_speed_mps * self.settings.control_period_s;
+        let com_reference = match self.com_reference {
+            None => com_target,
+            Some(r) => {
+                let step = com_target - r;
+                let n = step.norm();
+                if n > max_step {
+                    r + step * (max_step / n)
+                } else {
+                    com_target
+                }
+            }
+        };
+        self.com_reference = Some(com_reference);
+        // A state that removes a contact starts once the CoM is over the remaining contacts.
+        if let Some(since) = self.settling_since {
+            let tol = self.settings.com_settle_tolerance_m;
+            let settled = (com_reference - com_target).norm() <= tol
+                && (self.estimator.com_world_m() - com_reference).norm() <= 2.0 * tol;
+            if settled {
+                self.settling_since = None;
+            } else if time - since > self.settings.com_settle_timeout_s {
+                self.settling_since = None;
+                let detail = format!(
+                    "the CoM did not settle over the remaining contacts in {:.1} s \
+                     (reference {:.3} m from the Chebyshev CoM, measured {:.3} m from the reference)",
+                    time - since,
+                    (com_reference - com_target).norm(),
+                    (self.estimator.com_world_m() - com_reference).norm()
+                );
+                self.safety.trip(time, StopReason::Falling { detail });
+            } else {
+                self.fsm.hold_clock(time);
+            }
+        }
+        let com_target = com_reference;
         if fsm_status == FsmStatus::Running
             && matches!(
                 balance_status,

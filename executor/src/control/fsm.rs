@@ -254,6 +254,12 @@ impl PlanRunner {
         &self.status
     }
 
+    /// Holds the current state's clock at 0 from `time_s` on (the state waits: nothing of it
+    /// has started yet).
+    pub fn hold_clock(&mut self, time_s: f64) {
+        self.state_start_s = time_s;
+    }
+
     /// The kind of the current state.
     pub fn kind(&self) -> StateKind {
         self.current().kind

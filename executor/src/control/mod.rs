@@ -22,7 +22,7 @@
 //!                                      ControllerSettings::default())?;
 //! // The backend's joint_names() must equal controller.joint_names() (the model's actuated
 //! // joints in model order) and its control_period_s() the settings' (5 ms).
-//! let summary = run(&mut backend, &mut controller, &RunOptions::default(), |out| log(out))?;
+//! let summary = run(&mut backend, &mut controller, &RunOptions::default(), |out, _encoders, _robot| { log(out); true })?;
 //! // or, cycle by cycle: let out: &CycleOutput = controller.cycle(&sensors);
 //! //                     backend.write_targets(&out.targets)?;
 //! ```

@@ -36,12 +36,14 @@ pub struct RunSummary {
 
 /// Runs `controller` on `robot`: `read_sensors`, `cycle`, `write_targets`, until the plan
 /// completes, fails or a safety stop fires (then holds for `hold_after_end_s`). `observe` sees
-/// every cycle's output (the logger). Backend errors end the run as errors.
-pub fn run(
-    robot: &mut dyn Robot,
+/// every cycle's output with the cycle's encoder angles and the robot (a logger reads a
+/// simulator's ground truth from it), before the targets are written; it returns `false` to end
+/// the run after this cycle's targets (Ctrl-C). Backend errors end the run as errors.
+pub fn run<R: Robot + ?Sized>(
+    robot: &mut R,
     controller: &mut Controller,
     options: &RunOptions,
-    mut observe: impl FnMut(&CycleOutput),
+    mut observe: impl FnMut(&CycleOutput, &[f64], &R) -> bool,
 ) -> Result<RunSummary, ControlError> {
     if robot.joint_names() != controller.joint_names() {
         let first = robot
@@ -71,21 +73,25 @@ pub fn run(
     }
     let mut ended_at: Option<f64> = None;
     let mut cycles = 0;
+    let mut encoders_rad = Vec::with_capacity(robot.joint_names().len());
     loop {
         let sensors = robot.read_sensors()?;
         let time = sensors.time_s;
+        encoders_rad.clear();
+        encoders_rad.extend_from_slice(&sensors.joint_positions_rad);
         let output = controller.cycle(sensors);
         cycles += 1;
-        observe(output);
+        let go_on = observe(output, &encoders_rad, robot);
         robot.write_targets(&output.targets)?;
         let status = output.status.clone();
         if status.is_final() && ended_at.is_none() {
             ended_at = Some(time);
         }
-        let over = match ended_at {
-            Some(t) => time - t >= options.hold_after_end_s,
-            None => time >= options.max_duration_s,
-        };
+        let over = !go_on
+            || match ended_at {
+                Some(t) => time - t >= options.hold_after_end_s,
+                None => time >= options.max_duration_s,
+            };
         if over {
             return Ok(RunSummary {
                 status,

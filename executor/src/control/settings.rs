@@ -95,6 +95,15 @@ pub struct ControllerSettings {
     pub max_com_error_m: f64,
     /// Lift-off of a removed contact's limb along its surface normal, m.
     pub release_lift_m: f64,
+    /// The CoM reference the CoM task tracks moves towards the Chebyshev CoM at most this fast,
+    /// m/s: a new contact set's Chebyshev CoM can be centimetres away from the last one's.
+    pub com_reference_speed_mps: f64,
+    /// A state that removes a contact waits, its clock held at 0 and the limb still down,
+    /// until the CoM reference is within this of the Chebyshev CoM of the remaining contacts
+    /// and the measured CoM within twice this of the reference, m.
+    pub com_settle_tolerance_m: f64,
+    /// Safety: longest such wait, s.
+    pub com_settle_timeout_s: f64,
 }
 
 impl Default for ControllerSettings {
@@ -136,6 +145,9 @@ impl Default for ControllerSettings {
             max_fixed_contact_residual_m: 0.03,
             max_com_error_m: 0.08,
             release_lift_m: 0.02,
+            com_reference_speed_mps: 0.05,
+            com_settle_tolerance_m: 0.005,
+            com_settle_timeout_s: 5.0,
         }
     }
 }
@@ -154,6 +166,9 @@ impl ControllerSettings {
                 self.torque_admittance_radps_per_nm,
             ),
             ("max_admittance_speed_mps", self.max_admittance_speed_mps),
+            ("com_reference_speed_mps", self.com_reference_speed_mps),
+            ("com_settle_tolerance_m", self.com_settle_tolerance_m),
+            ("com_settle_timeout_s", self.com_settle_timeout_s),
             (
                 "max_admittance_angular_speed_radps",
                 self.max_admittance_angular_speed_radps,

@@ -97,7 +97,10 @@ fn run_collect(
             hold_after_end_s: 0.0,
             max_duration_s: 60.0,
         },
-        |o| outputs.push(o.clone()),
+        |o, _, _| {
+            outputs.push(o.clone());
+            true
+        },
     )
     .expect("run");
     (summary, outputs)
@@ -342,7 +345,10 @@ fn a_surface_more_slippery_than_planned_ends_in_a_safety_stop_and_a_hold() {
             hold_after_end_s: 0.5,
             max_duration_s: 60.0,
         },
-        |o| outputs.push(o.clone()),
+        |o, _, _| {
+            outputs.push(o.clone());
+            true
+        },
     )
     .unwrap();
     match &summary.status {

@@ -1,6 +1,6 @@
 //! `planner pose STANCE`: balance (Chebyshev QP) then whole-body IK of the robot for one stance.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::{Point3, Vector3};
 use planner::balance::{BalanceStatus, ChebyshevQp, ChebyshevSettings};
@@ -22,33 +22,7 @@ const CONTACT_COLOURS: [&str; 6] = [
     "#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#17becf",
 ];
 
-/// The only `*.robot.json` of `dir`.
-pub(super) fn description_file(dir: &Path) -> Result<PathBuf, planner::Error> {
-    let entries = std::fs::read_dir(dir).map_err(|source| planner::Error::Read {
-        file: dir.to_owned(),
-        source,
-    })?;
-    let mut found: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.ends_with(".robot.json"))
-        })
-        .collect();
-    found.sort();
-    match found.len() {
-        1 => Ok(found.remove(0)),
-        0 => Err(planner::Error::RobotDirectory {
-            dir: dir.to_owned(),
-            problem: "no `*.robot.json` robot description here".into(),
-        }),
-        _ => Err(planner::Error::RobotDirectory {
-            dir: dir.to_owned(),
-            problem: format!("several robot descriptions: {found:?}"),
-        }),
-    }
-}
+pub(super) use planner::robot::description_file;
 
 pub fn run(
     stance_path: &Path,

@@ -309,6 +309,35 @@ impl RobotDescription {
     }
 }
 
+/// The only `*.robot.json` of the robot directory `dir` (the description beside its URDF);
+/// `Err` names the directory when it has none or several.
+pub fn description_file(dir: &Path) -> Result<PathBuf, crate::Error> {
+    let entries = std::fs::read_dir(dir).map_err(|source| crate::Error::Read {
+        file: dir.to_owned(),
+        source,
+    })?;
+    let mut found: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.ends_with(".robot.json"))
+        })
+        .collect();
+    found.sort();
+    match found.len() {
+        1 => Ok(found.remove(0)),
+        0 => Err(crate::Error::RobotDirectory {
+            dir: dir.to_owned(),
+            problem: "no `*.robot.json` robot description here".into(),
+        }),
+        _ => Err(crate::Error::RobotDirectory {
+            dir: dir.to_owned(),
+            problem: format!("several robot descriptions: {found:?}"),
+        }),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

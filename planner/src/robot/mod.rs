@@ -26,7 +26,7 @@ pub use com::{center_of_mass, com_jacobian};
 pub use configuration::{integrate, integrate_into, neutral};
 pub use crba::crba;
 pub use data::RobotData;
-pub use description::{load_robot, LoadedRobot, RobotDescription};
+pub use description::{description_file, load_robot, LoadedRobot, RobotDescription};
 pub use error::RobotError;
 pub use fk::forward_kinematics;
 pub use jacobian::{frame_jacobian, point_jacobian};
