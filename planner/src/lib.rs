@@ -13,6 +13,7 @@ pub mod plan;
 pub mod qp;
 pub mod robot;
 pub mod scenario;
+pub mod search;
 pub mod stance;
 
 pub use error::{Error, InvalidValue};

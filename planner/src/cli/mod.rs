@@ -1,6 +1,7 @@
 //! Command-line interface of the planner: argument parsing and one module per command.
 
 mod balance;
+mod plan;
 mod pose;
 mod svg;
 mod validate;
@@ -49,6 +50,20 @@ enum Command {
         /// Write a drawing of the posture (front, side and top views) to this SVG file.
         #[arg(long, value_name = "OUT.svg")]
         svg: Option<PathBuf>,
+    },
+    /// Search a scenario's stances and write the timed FSM plan (checked by `validate` first).
+    ///
+    /// Exit 0: plan written; 1: no plan (the deepest stance and what blocked it); 2: bad input;
+    /// 3: solver failure (or a plan that fails validation: a planner bug).
+    Plan {
+        /// Scenario file (`multicontact.scenario/1`, format in environments/scenarios/README.md).
+        scenario: PathBuf,
+        /// Where to write the plan (`multicontact.plan/1`).
+        #[arg(short = 'o', long = "output", value_name = "PLAN")]
+        output: PathBuf,
+        /// No progress lines on stderr.
+        #[arg(long)]
+        quiet: bool,
     },
     /// Re-check every state of plans: balance margin, friction, surfaces, continuity,
     /// trajectory limits, completion, and reachability / collision when the plan names a robot.
@@ -103,6 +118,11 @@ pub fn run(cli: Cli) -> Result<Outcome, planner::Error> {
             json,
             svg,
         } => pose::run(&stance, &robot, json, svg.as_deref()),
+        Command::Plan {
+            scenario,
+            output,
+            quiet,
+        } => plan::run(&scenario, &output, quiet),
         Command::Validate {
             plans,
             format,

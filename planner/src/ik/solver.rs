@@ -136,7 +136,16 @@ impl WholeBodyIk {
         for _ in 0..s.max_iterations {
             forward_kinematics(model, &mut self.data, &q);
             let com_error = self.errors(model, targets, &resolved);
-            if self.within_tolerance(com_error) {
+            // Targets met is not enough while the posture collides: the distance rows of the
+            // next iterations push the shapes apart (a free leg next to the stance leg).
+            if self.within_tolerance(com_error)
+                && collision
+                    .closest_self(&self.data)
+                    .is_none_or(|p| p.separation.distance_m >= 0.0)
+                && collision
+                    .closest_environment(&self.data, environment, on_contact_body)
+                    .is_none_or(|p| p.separation.distance_m >= 0.0)
+            {
                 break;
             }
             let joint_rows = self.build(

@@ -49,9 +49,11 @@ impl StanceCheck for IkReachability<'_> {
                 .map(|c| ContactTarget {
                     surface: c.name.clone(),
                     pose_world_surface: c.pose_world_surface(),
+                    // The end-of-state pose of every contact is known, sliding or not (a slide
+                    // ends where its trajectory does): target it exactly, so that the check
+                    // is of that pose and not of some other point of the plane.
                     mode: match c.mode {
-                        PlanContactMode::Fixed => TargetMode::Fixed,
-                        PlanContactMode::Sliding => TargetMode::Sliding,
+                        PlanContactMode::Fixed | PlanContactMode::Sliding => TargetMode::Fixed,
                     },
                 })
                 .collect(),

@@ -1,6 +1,7 @@
 //! The scenario file: robot, surfaces, obstacles, start stance and goal, loaded with errors that
 //! name the file, line, column and field.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -35,6 +36,34 @@ pub struct ScenarioFile {
     pub obstacles: Vec<ObstacleFile>,
     pub start: StartFile,
     pub goal: Vec<GoalStepFile>,
+    /// The robot's contact surface of each limb that may be placed (e.g. `"right_hand":
+    /// "RightHandPad"`); the start contacts' limbs map to their names without being listed.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub limb_surfaces: BTreeMap<String, String>,
+    /// Settings of `planner plan`'s search (all optional, defaults in `planner::search`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planning: Option<PlanningFile>,
+}
+
+/// Optional settings of the search, as written in a scenario.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanningFile {
+    /// Smallest Chebyshev radius every state must keep (fraction of the weight).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin: Option<f64>,
+    /// Largest number of stances the search expands.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_nodes: Option<usize>,
+    /// Wall-clock budget of the search, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_time_s: Option<f64>,
+    /// Longest step or slide of a limb in one transition, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_step_m: Option<f64>,
+    /// Height a swinging limb is lifted above the line between lift-off and landing, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swing_height_m: Option<f64>,
 }
 
 /// The start stance: the stance file's CoM and contacts, each contact on a named surface.
@@ -135,6 +164,38 @@ impl ScenarioFile {
                         format!("not on surface `{}`: {off}", s.name),
                     )
                 })?;
+        }
+        if let Some(p) = &self.planning {
+            for (name, v) in [
+                ("margin", p.margin),
+                ("max_time_s", p.max_time_s),
+                ("max_step_m", p.max_step_m),
+                ("swing_height_m", p.swing_height_m),
+            ] {
+                if let Some(v) = v {
+                    let field = format!("planning.{name}");
+                    if finite(&field, v)? < 0.0 || (name != "margin" && v == 0.0) {
+                        return Err(InvalidValue::new(
+                            field,
+                            format!(
+                                "must be {}, got {v}",
+                                if name == "margin" { "≥ 0" } else { "> 0" }
+                            ),
+                        ));
+                    }
+                }
+            }
+            if p.max_nodes == Some(0) {
+                return Err(InvalidValue::new("planning.max_nodes", "must be ≥ 1"));
+            }
+        }
+        for (limb, surface) in &self.limb_surfaces {
+            if surface.trim().is_empty() {
+                return Err(InvalidValue::new(
+                    format!("limb_surfaces.{limb}"),
+                    "must name a contact surface of the robot",
+                ));
+            }
         }
         if self.goal.is_empty() {
             return Err(InvalidValue::new("goal", "must hold at least one step"));

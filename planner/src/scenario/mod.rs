@@ -8,8 +8,8 @@ mod goal;
 mod surface;
 
 pub use file::{
-    load_scenario_file, parse_scenario_json, Scenario, ScenarioFile, StartContactFile, StartFile,
-    SCENARIO_FORMAT,
+    load_scenario_file, parse_scenario_json, PlanningFile, Scenario, ScenarioFile,
+    StartContactFile, StartFile, SCENARIO_FORMAT,
 };
 pub use goal::{GoalStepFile, PlacementFile, Rotation, SlideFile, TaskFile, WipeCircleFile};
 pub use surface::{

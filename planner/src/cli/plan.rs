@@ -1,0 +1,104 @@
+//! `planner plan SCENARIO -o PLAN`: search a scenario's stance graph and write the timed FSM plan.
+
+use std::path::Path;
+
+use planner::plan::{check_plan, validate_plan, IkReachability, StanceCheck};
+use planner::robot::{load_robot, LoadOptions};
+use planner::scenario::load_scenario_file;
+use planner::search::{plan_scenario, PlanOutcome, SearchSettings};
+
+use super::pose::description_file;
+use super::Outcome;
+
+pub fn run(scenario_path: &Path, output: &Path, quiet: bool) -> Result<Outcome, planner::Error> {
+    let scenario = load_scenario_file(scenario_path)?;
+    let robot = load_robot(
+        &description_file(&scenario.robot_dir)?,
+        &LoadOptions::default(),
+    )?;
+    let settings = SearchSettings::with_file(scenario.file.planning.as_ref());
+    let (outcome, stats) = plan_scenario(
+        &scenario,
+        scenario_path,
+        &robot,
+        &settings,
+        if quiet { 0 } else { 10 },
+    )?;
+    eprintln!(
+        "planner plan: {} stances expanded, {} moves tried ({} blocked), {} balance checks in {:.2} s",
+        stats.nodes_expanded, stats.moves_tried, stats.moves_blocked, stats.stance_checks, stats.elapsed_s
+    );
+    match outcome {
+        PlanOutcome::NoPlan(n) => {
+            println!("NO PLAN for `{}`: {}", scenario.file.name, n.reason);
+            println!(
+                "deepest stance: step {} `{}`, contacts: {}",
+                n.step + 1,
+                n.step_name,
+                n.contacts.join(", ")
+            );
+            println!("reached by: {}", n.path.join(" → "));
+            let solver_failed = n
+                .blocked
+                .iter()
+                .any(|(_, b)| b.detail.contains("solver failed") || b.detail.contains("QP failed"));
+            for (m, b) in &n.blocked {
+                println!("  blocked: {m}: {b}");
+            }
+            Ok(
+                if solver_failed && n.blocked.iter().all(|(_, b)| b.detail.contains("failed")) {
+                    Outcome::SolverFailure
+                } else {
+                    Outcome::Infeasible
+                },
+            )
+        }
+        PlanOutcome::Planned(plan) => {
+            // The plan must pass the independent validator before it is written.
+            let loaded = check_plan((*plan).clone()).map_err(|source| planner::Error::Invalid {
+                file: output.to_owned(),
+                source,
+            })?;
+            let mut checker = IkReachability::new(&robot, &loaded)?;
+            let report = validate_plan(&loaded, Some(&mut checker as &mut dyn StanceCheck));
+            let text =
+                serde_json::to_string_pretty(&*plan).map_err(|e| planner::Error::Invalid {
+                    file: output.to_owned(),
+                    source: planner::InvalidValue::new("plan", e.to_string()),
+                })? + "\n";
+            std::fs::write(output, text).map_err(|source| planner::Error::Read {
+                file: output.to_owned(),
+                source,
+            })?;
+            let duration: f64 = plan.states.iter().map(|s| s.duration_s).sum();
+            println!(
+                "plan `{}`: {} states, {:.1} s, written to {}",
+                plan.name,
+                plan.states.len(),
+                duration,
+                output.display()
+            );
+            for s in &plan.states {
+                println!(
+                    "  {:<48} {:<17} {:>6.2} s  r = {:.4}",
+                    s.name,
+                    s.kind.as_str(),
+                    s.duration_s,
+                    s.chebyshev_radius
+                );
+            }
+            match report.first_failure() {
+                None => Ok(Outcome::Feasible),
+                Some((state, check)) => {
+                    println!(
+                        "INTERNAL: the plan fails validation at `{}`, {}: {}",
+                        state.name,
+                        check.check.as_str(),
+                        check.failure.clone().unwrap_or_default()
+                    );
+                    Ok(Outcome::SolverFailure)
+                }
+            }
+        }
+    }
+}

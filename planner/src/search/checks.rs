@@ -1,0 +1,585 @@
+//! The checks of every transition: the Chebyshev QP at every sample of the state (before,
+//! during, after), whole-body IK reachability with joint limits and collision, and the swing
+//! limb's collision shapes swept along its path.
+
+use nalgebra::{DVector, Isometry3, Point3, Vector2, Vector3};
+
+use super::node::NodeContact;
+use super::settings::SearchSettings;
+use crate::balance::{BalanceStatus, ChebyshevQp, ChebyshevSettings, Limiter};
+use crate::contact::{Contact, MIN_SLIDING_SPEED_MPS};
+use crate::ik::{
+    seed_configuration, ContactTarget, IkSettings, IkStatus, IkTargets, TargetMode, WholeBodyIk,
+};
+use crate::plan::{Completion, PlanState, StateKind, Trajectory};
+use crate::qp::ActiveSetSolver;
+use crate::robot::collision::{separation, Environment, RobotCollision};
+use crate::robot::{forward_kinematics, LoadedRobot, RobotData};
+use crate::scenario::Surface;
+use crate::stance::{ComConstraint, Stance};
+
+/// Penetration a swinging contact body may have with an obstacle (it touches its surface at
+/// lift-off and landing), m — the IK's tolerance for contact bodies.
+const SWING_PENETRATION_M: f64 = 0.005;
+/// Samples of the state the CoM candidates are taken from.
+const COM_CANDIDATE_SAMPLES: usize = 8;
+/// Slide samples checked with the whole-body IK (besides the end).
+const IK_SLIDE_SAMPLES: usize = 4;
+
+/// Which check blocked a transition, with its numbers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Blocked {
+    /// `balance`, `reachability`, `collision`, `swing_collision`, `on_surface`, `timing`.
+    pub check: &'static str,
+    pub detail: String,
+}
+
+impl std::fmt::Display for Blocked {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.check, self.detail)
+    }
+}
+
+fn blocked(check: &'static str, detail: impl Into<String>) -> Blocked {
+    Blocked {
+        check,
+        detail: detail.into(),
+    }
+}
+
+/// What a move asks of one state; [`Checker::finish`] chooses its CoM, force targets and checks it.
+pub struct StateSpec {
+    pub name: String,
+    pub kind: StateKind,
+    /// The contact set at the end of the state (poses, modes, regulations).
+    pub contacts: Vec<NodeContact>,
+    pub trajectories: Vec<Trajectory>,
+    pub duration_s: f64,
+    pub completion: Vec<Completion>,
+    /// The contact an `add_contact` state adds (absent during the swing).
+    pub added: Option<String>,
+    /// A box the CoM must stay in (a `com_region` task).
+    pub com_box: Option<([f64; 3], [f64; 3])>,
+}
+
+/// The Chebyshev QP's answer for one sample.
+struct Verdict {
+    radius: Option<f64>,
+    status: BalanceStatus,
+    /// The first limiting constraint family, by contact.
+    limiter: String,
+    com: Point3<f64>,
+    forces_local_n: Vec<[f64; 3]>,
+}
+
+/// One balance sample of a state: its contacts and a label for reports.
+struct Sample {
+    label: String,
+    contacts: Vec<Contact>,
+}
+
+/// A checked state: the plan state and the node contacts with their force targets.
+pub struct Finished {
+    pub state: PlanState,
+    pub contacts: Vec<NodeContact>,
+    pub com_world_m: [f64; 3],
+    pub q: DVector<f64>,
+    /// Balance problems solved.
+    pub stance_checks: usize,
+}
+
+/// The checker: the QP, the IK and their workspaces (built once per search).
+pub struct Checker<'a> {
+    pub robot: &'a LoadedRobot,
+    pub surfaces: &'a [Surface],
+    pub settings: &'a SearchSettings,
+    mass_kg: f64,
+    gravity_world_mps2: Vector3<f64>,
+    qp: ChebyshevQp,
+    solver: ActiveSetSolver,
+    ik: WholeBodyIk,
+    collision: RobotCollision,
+    environment: Environment,
+    data: RobotData,
+    /// Balance problems solved so far.
+    pub stance_checks: usize,
+}
+
+impl<'a> Checker<'a> {
+    pub fn new(
+        robot: &'a LoadedRobot,
+        surfaces: &'a [Surface],
+        environment: Environment,
+        settings: &'a SearchSettings,
+        mass_kg: f64,
+        gravity_world_mps2: Vector3<f64>,
+    ) -> Result<Self, crate::Error> {
+        let (collision, _warnings) =
+            RobotCollision::new(&robot.model, &robot.description.collision_ignore);
+        Ok(Self {
+            robot,
+            surfaces,
+            settings,
+            mass_kg,
+            gravity_world_mps2,
+            qp: ChebyshevQp::new(ChebyshevSettings::default()).map_err(crate::Error::Settings)?,
+            solver: ActiveSetSolver::default(),
+            ik: WholeBodyIk::new(&robot.model, IkSettings::default())
+                .map_err(crate::Error::Settings)?,
+            collision,
+            environment,
+            data: RobotData::new(&robot.model),
+            stance_checks: 0,
+        })
+    }
+
+    /// The Chebyshev QP of `contacts` with `com`: radius (None when unsolvable), status, the
+    /// first limiting family, and the CoM found.
+    fn balance(&mut self, contacts: &[Contact], com: ComConstraint) -> Result<Verdict, String> {
+        let stance = Stance::new(
+            self.mass_kg,
+            self.gravity_world_mps2,
+            contacts.to_vec(),
+            com,
+        )
+        .map_err(|e| format!("cannot form the stance: {e}"))?;
+        self.stance_checks += 1;
+        let result = self.qp.solve(&stance, &mut self.solver, None);
+        let limiter = result
+            .limiting
+            .first()
+            .map(|l| match l.limiter {
+                Limiter::Contact { contact, family } => {
+                    format!("{}: {}", stance.contacts()[contact].name, family.describe())
+                }
+                Limiter::ComBox => "the CoM box".to_owned(),
+                Limiter::Equilibrium => "the equilibrium with the sliding forces".to_owned(),
+            })
+            .unwrap_or_default();
+        let (com, forces) = match &result.solution {
+            Some(s) => (
+                s.com_world_m,
+                s.contacts.iter().map(|w| w.force_local_n.into()).collect(),
+            ),
+            None => (com.target_world(), Vec::new()),
+        };
+        Ok(Verdict {
+            radius: result.radius(),
+            status: result.status,
+            limiter,
+            com,
+            forces_local_n: forces,
+        })
+    }
+
+    /// The regulated band of `c` at `time_s` from the start of a state.
+    fn band(&self, c: &NodeContact, time_s: f64) -> Option<(f64, f64, f64)> {
+        c.regulated.map(|t| {
+            let f = if t.ramp_duration_s <= 0.0 || time_s >= t.ramp_duration_s {
+                t.target_n
+            } else {
+                t.start_n() + (t.target_n - t.start_n()) * time_s / t.ramp_duration_s
+            };
+            (f - t.tolerance_n, f + t.tolerance_n, f)
+        })
+    }
+
+    /// The balance contacts of `contacts` at `time_s`, sliding ones moving along `trajectories`.
+    fn contacts_at(
+        &self,
+        contacts: &[NodeContact],
+        trajectories: &[Trajectory],
+        time_s: f64,
+        without: Option<&str>,
+    ) -> Result<Vec<Contact>, String> {
+        let mut out = Vec::with_capacity(contacts.len());
+        for c in contacts {
+            if without == Some(c.name.as_str()) {
+                continue;
+            }
+            let band = self.band(c, time_s);
+            let mut pose = c.pose_world_patch;
+            let mut sliding = None;
+            if c.sliding {
+                if let Some(t) = trajectories.iter().find(|t| t.contact == c.name) {
+                    let (p, v_world) = segment_at(t, time_s);
+                    pose = p;
+                    let v = pose.rotation.inverse() * v_world;
+                    let v = Vector2::new(v.x, v.y);
+                    if v.norm() >= MIN_SLIDING_SPEED_MPS {
+                        let f_n = band.map_or(c.force_local_n[2], |b| b.2);
+                        sliding = Some((v, f_n));
+                    }
+                }
+            }
+            out.push(c.to_contact(&pose, band.map(|b| (b.0, b.1)), sliding)?);
+        }
+        Ok(out)
+    }
+
+    /// Chooses the state's CoM, checks balance at every sample, the IK at its end (and along
+    /// slides), and the swing's sweep; fills in the force targets.
+    pub fn finish(
+        &mut self,
+        previous: &[NodeContact],
+        previous_com: [f64; 3],
+        spec: StateSpec,
+    ) -> Result<Finished, Blocked> {
+        let checks_before = self.stance_checks;
+        // Samples: the start (the previous contacts, where the CoM shifts), the swing, then
+        // every instant of the state (its ends and every slide waypoint).
+        let mut samples = Vec::new();
+        let mut push = |label: String, r: Result<Vec<Contact>, String>| -> Result<(), Blocked> {
+            let contacts = r.map_err(|e| blocked("balance", format!("{label}: {e}")))?;
+            samples.push(Sample { label, contacts });
+            Ok(())
+        };
+        push(
+            "start (previous contacts)".to_owned(),
+            self.contacts_at(previous, &[], f64::INFINITY, None),
+        )?;
+        if let Some(added) = &spec.added {
+            push(
+                format!("swing (without {added})"),
+                self.contacts_at(&spec.contacts, &spec.trajectories, 0.0, Some(added)),
+            )?;
+        }
+        let mut times = vec![0.0, spec.duration_s];
+        for t in &spec.trajectories {
+            if spec
+                .contacts
+                .iter()
+                .any(|c| c.name == t.contact && c.sliding)
+            {
+                times.extend(t.waypoints.iter().map(|w| w.time_s));
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        times.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        for &t in &times {
+            push(
+                format!("t = {t:.3} s"),
+                self.contacts_at(&spec.contacts, &spec.trajectories, t, None),
+            )?;
+        }
+        // CoM candidates: the free-CoM optimum of a few samples, and their mean.
+        let hint = Point3::from(previous_com);
+        let free = |target_world: Point3<f64>| match spec.com_box {
+            Some((min, max)) => ComConstraint::Box {
+                min_world: Point3::from(min),
+                max_world: Point3::from(max),
+                target_world,
+            },
+            None => ComConstraint::Free { target_world },
+        };
+        let stride = samples.len().div_ceil(COM_CANDIDATE_SAMPLES).max(1);
+        let mut candidates: Vec<Point3<f64>> = Vec::new();
+        for k in (0..samples.len()).step_by(stride) {
+            let contacts = samples[k].contacts.clone();
+            let Verdict { radius: r, com, .. } = self
+                .balance(&contacts, free(hint))
+                .map_err(|e| blocked("balance", e))?;
+            if r.is_some() {
+                candidates.push(com);
+            }
+        }
+        if !candidates.is_empty() {
+            let mean = candidates
+                .iter()
+                .fold(Vector3::zeros(), |a, c| a + c.coords)
+                / candidates.len() as f64;
+            candidates.push(Point3::from(mean));
+        }
+        let inside = |c: &Point3<f64>| {
+            spec.com_box.is_none_or(|(min, max)| {
+                (0..3).all(|i| c[i] >= min[i] - 1e-9 && c[i] <= max[i] + 1e-9)
+            })
+        };
+        let mut best: Option<(f64, Point3<f64>)> = None;
+        let mut worst_report = String::from("no sample balances with a free CoM");
+        for com in candidates.iter().filter(|c| inside(c)) {
+            let mut min_r = f64::INFINITY;
+            let mut report = String::new();
+            for s in &samples {
+                let Verdict {
+                    radius: r,
+                    status,
+                    limiter,
+                    ..
+                } = self
+                    .balance(
+                        &s.contacts,
+                        ComConstraint::Fixed {
+                            position_world: *com,
+                        },
+                    )
+                    .map_err(|e| blocked("balance", e))?;
+                let r = match (status, r) {
+                    (BalanceStatus::SolverFailed(q), _) => {
+                        return Err(blocked(
+                            "balance",
+                            format!("{}: the QP solver failed ({q:?})", s.label),
+                        ))
+                    }
+                    (BalanceStatus::Feasible, Some(r)) => r,
+                    (_, r) => r.unwrap_or(f64::NEG_INFINITY).min(0.0),
+                };
+                if r < min_r {
+                    min_r = r;
+                    report = format!(
+                        "{}: r = {r:.5} < margin {} at CoM [{:.3}, {:.3}, {:.3}] m (limited by {limiter})",
+                        s.label, self.settings.margin, com.x, com.y, com.z
+                    );
+                }
+                if best.is_some_and(|(b, _)| min_r <= b) {
+                    break;
+                }
+            }
+            if best.is_none_or(|(b, _)| min_r > b) {
+                best = Some((min_r, *com));
+                worst_report = report;
+            }
+        }
+        let (radius, com) = match best {
+            Some((r, c)) if r >= self.settings.margin => (r, c),
+            _ => return Err(blocked("balance", worst_report)),
+        };
+        // Force targets at the end of the state.
+        let end = samples.len() - 1;
+        let end_contacts = samples[end].contacts.clone();
+        let Verdict {
+            forces_local_n: forces,
+            ..
+        } = self
+            .balance(
+                &end_contacts,
+                ComConstraint::Fixed {
+                    position_world: com,
+                },
+            )
+            .map_err(|e| blocked("balance", e))?;
+        let mut contacts = spec.contacts.clone();
+        for (c, f) in contacts.iter_mut().zip(&forces) {
+            // The QP's friction rows are the pyramid |f_x|, |f_y| ≤ μ f_z (Caron 2015), which
+            // holds up to √2 μ f_z tangentially; the stored target is the expected force for
+            // the executor and must lie in the Coulomb cone: its tangential part is clipped
+            // to μ f_z (the QP's wrench is kept for the balance verdict).
+            let mut f = *f;
+            let t = f[0].hypot(f[1]);
+            let limit = c.friction * f[2].max(0.0);
+            if t > limit && t > 0.0 {
+                f[0] *= limit / t;
+                f[1] *= limit / t;
+            }
+            c.force_local_n = f.map(|x| (x * 1e6).round() / 1e6);
+        }
+        // Whole-body IK at the end (and along slides), then the swing's sweep.
+        let q = self.reach(&contacts, com, &spec.name)?;
+        for t in &spec.trajectories {
+            let sliding = contacts.iter().any(|c| c.name == t.contact && c.sliding);
+            if sliding {
+                let n = t.waypoints.len();
+                for k in 1..=IK_SLIDE_SAMPLES {
+                    let w = &t.waypoints[(k * (n - 1)) / (IK_SLIDE_SAMPLES + 1)];
+                    let mut at = contacts.clone();
+                    for c in at.iter_mut().filter(|c| c.name == t.contact) {
+                        c.pose_world_patch =
+                            crate::plan::pose_from_file(w.position_world_m, w.rpy_world_rad);
+                    }
+                    self.reach(&at, com, &format!("{} at t = {:.2} s", spec.name, w.time_s))?;
+                }
+            } else {
+                self.sweep(&q, t)?;
+            }
+        }
+        let state = PlanState {
+            name: spec.name,
+            kind: spec.kind,
+            contacts: contacts.iter().map(|c| c.to_plan(self.surfaces)).collect(),
+            com_target_world_m: com.coords.map(|x| (x * 1e6).round() / 1e6).into(),
+            chebyshev_radius: (radius * 1e6).round() / 1e6,
+            trajectories: spec.trajectories,
+            duration_s: spec.duration_s,
+            completion: spec.completion,
+        };
+        let com_world_m = state.com_target_world_m;
+        if com_world_m != <[f64; 3]>::from(com.coords) {
+            // The stored (rounded) CoM is what validate checks: re-check the end there.
+            let Verdict {
+                radius: r,
+                status,
+                limiter,
+                ..
+            } = self
+                .balance(
+                    &end_contacts,
+                    ComConstraint::Fixed {
+                        position_world: Point3::from(com_world_m),
+                    },
+                )
+                .map_err(|e| blocked("balance", e))?;
+            if status != BalanceStatus::Feasible || r.is_none_or(|r| r < self.settings.margin) {
+                return Err(blocked(
+                    "balance",
+                    format!("the rounded CoM loses the margin (r = {r:?}, limited by {limiter})"),
+                ));
+            }
+        }
+        Ok(Finished {
+            state,
+            contacts,
+            com_world_m,
+            q,
+            stance_checks: self.stance_checks - checks_before,
+        })
+    }
+
+    /// Whole-body IK of `contacts` and `com`, seeded at half-sitting (as `planner validate`).
+    pub fn reach(
+        &mut self,
+        contacts: &[NodeContact],
+        com: Point3<f64>,
+        what: &str,
+    ) -> Result<DVector<f64>, Blocked> {
+        let model = &self.robot.model;
+        let targets = IkTargets {
+            contacts: contacts
+                .iter()
+                .map(|c| ContactTarget {
+                    surface: c.name.clone(),
+                    pose_world_surface: NodeContact::canonical_pose(&c.pose_world_patch),
+                    // At a known instant every patch pose is known: sliding ones too.
+                    mode: TargetMode::Fixed,
+                })
+                .collect(),
+            com_world: Some(com),
+        };
+        let posture = self.robot.description.half_sitting(model);
+        let seed = seed_configuration(model, &mut self.data, &posture, &targets);
+        let result = self
+            .ik
+            .solve(
+                model,
+                &self.collision,
+                &self.environment,
+                &targets,
+                &seed,
+                &posture,
+            )
+            .map_err(|e| blocked("reachability", format!("{what}: {e}")))?;
+        match result.status {
+            IkStatus::Reached => Ok(result.q),
+            IkStatus::Unreachable(short) => Err(blocked(
+                "reachability",
+                format!(
+                    "{what}: {}",
+                    short
+                        .iter()
+                        .map(|s| s.to_string())
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                ),
+            )),
+            IkStatus::Colliding(pair) => Err(blocked("collision", format!("{what}: {pair}"))),
+            IkStatus::SolverFailed(s) => Err(blocked(
+                "reachability",
+                format!("{what}: the IK's QP failed ({s:?})"),
+            )),
+        }
+    }
+
+    /// The pose of robot surface `name` in the posture `q`.
+    pub fn surface_pose(&mut self, q: &DVector<f64>, name: &str) -> Option<Isometry3<f64>> {
+        let model = &self.robot.model;
+        let id = model.frame_id(name)?;
+        forward_kinematics(model, &mut self.data, q);
+        Some(self.data.pose_world_frame[id.0])
+    }
+
+    /// The swinging limb's collision shapes (its contact body and what it carries, posed as in
+    /// `q_end` relative to the patch) along the swing's interior waypoints vs every obstacle.
+    fn sweep(&mut self, q_end: &DVector<f64>, t: &Trajectory) -> Result<(), Blocked> {
+        let model = &self.robot.model;
+        let Some(id) = model.frame_id(&t.contact) else {
+            return Err(blocked(
+                "swing_collision",
+                format!("no robot surface {}", t.contact),
+            ));
+        };
+        forward_kinematics(model, &mut self.data, q_end);
+        let body = model.frame(id).body;
+        let carried = |mut b: usize| loop {
+            if b == body {
+                return true;
+            }
+            match model.bodies()[b].parent {
+                Some(p) => b = p,
+                None => return false,
+            }
+        };
+        let pose_world_patch = self.data.pose_world_frame[id.0];
+        let shapes: Vec<(usize, Isometry3<f64>)> = (0..self.collision.shapes().len())
+            .filter(|&i| carried(self.collision.shapes()[i].body))
+            .map(|i| {
+                (
+                    i,
+                    pose_world_patch.inverse() * self.collision.pose_world_shape(&self.data, i),
+                )
+            })
+            .collect();
+        let n = t.waypoints.len();
+        for w in &t.waypoints[1..n - 1] {
+            let pose = crate::plan::pose_from_file(w.position_world_m, w.rpy_world_rad);
+            for (i, pose_patch_shape) in &shapes {
+                let shape = &self.collision.shapes()[*i];
+                let pose_world_shape = pose * pose_patch_shape;
+                for o in &self.environment.obstacles {
+                    if let Some(s) = separation(
+                        &shape.geometry,
+                        &pose_world_shape,
+                        &o.geometry,
+                        &o.pose_world_obstacle,
+                        0.0,
+                    ) {
+                        if s.distance_m < -SWING_PENETRATION_M {
+                            return Err(blocked(
+                                "swing_collision",
+                                format!(
+                                    "{}'s swing: {} – {}: {:+.1} mm at t = {:.2} s",
+                                    t.contact,
+                                    shape.link,
+                                    o.name,
+                                    s.distance_m * 1e3,
+                                    w.time_s
+                                ),
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Pose and velocity (world) of a trajectory at `time_s`: linear between waypoints, the
+/// velocity of the segment that starts there (the last segment's at the end).
+fn segment_at(t: &Trajectory, time_s: f64) -> (Isometry3<f64>, Vector3<f64>) {
+    let w = &t.waypoints;
+    let last = w.len() - 1;
+    let k = w[..last]
+        .iter()
+        .rposition(|p| p.time_s <= time_s + 1e-12)
+        .unwrap_or(0)
+        .min(last - 1);
+    let (a, b) = (&w[k], &w[k + 1]);
+    let dt = b.time_s - a.time_s;
+    let s = ((time_s - a.time_s) / dt).clamp(0.0, 1.0);
+    let lerp = |x: [f64; 3], y: [f64; 3]| [0, 1, 2].map(|i| x[i] + (y[i] - x[i]) * s);
+    let pose = crate::plan::pose_from_file(
+        lerp(a.position_world_m, b.position_world_m),
+        lerp(a.rpy_world_rad, b.rpy_world_rad),
+    );
+    let v = (Vector3::from(b.position_world_m) - Vector3::from(a.position_world_m)) / dt;
+    (pose, v)
+}

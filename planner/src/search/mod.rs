@@ -1,0 +1,207 @@
+//! The stance planner: a best-first search over stances (contact sets with modes and the CoM)
+//! whose transitions add, remove, switch and slide contacts, every one checked with the
+//! Chebyshev QP, the whole-body IK and collision; its path becomes a timed FSM plan.
+//!
+//! Entry point: [`plan_scenario`].
+
+mod astar;
+mod checks;
+mod moves;
+mod node;
+mod settings;
+pub mod timing;
+
+use std::collections::BTreeMap;
+use std::path::{Component, Path, PathBuf};
+
+pub use astar::{NoPlan, SearchStats};
+pub use checks::Blocked;
+pub use settings::SearchSettings;
+
+use crate::plan::{Plan, PLAN_FORMAT};
+use crate::robot::collision::Environment;
+use crate::robot::LoadedRobot;
+use crate::scenario::{Scenario, TaskFile};
+use crate::InvalidValue;
+use astar::{Search, SearchResult};
+use checks::Checker;
+use moves::MoveRunner;
+use node::NodeContact;
+
+/// What `planner plan` found.
+pub enum PlanOutcome {
+    Planned(Box<Plan>),
+    NoPlan(NoPlan),
+}
+
+/// `a/b/../c` → `a/c` (lexically), so that plans name the robot directory plainly.
+fn normalize(path: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in path.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir if out.file_name().is_some() => {
+                out.pop();
+            }
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+/// Plans `scenario` for `robot`. Bad input (a limb without a robot surface, an unsupported
+/// task) is an `Err` naming the scenario field; no plan is [`PlanOutcome::NoPlan`] with the
+/// deepest stance reached and what blocked it.
+pub fn plan_scenario(
+    scenario: &Scenario,
+    scenario_path: &Path,
+    robot: &LoadedRobot,
+    settings: &SearchSettings,
+    progress_every: usize,
+) -> Result<(PlanOutcome, SearchStats), crate::Error> {
+    let invalid = |source: InvalidValue| crate::Error::Invalid {
+        file: scenario_path.to_owned(),
+        source,
+    };
+    settings
+        .validate()
+        .map_err(|e| invalid(e.within("planning")))?;
+    // The robot surface of every limb: the start contacts' names, then `limb_surfaces`.
+    let mut limb_surfaces: BTreeMap<String, (String, [f64; 2])> = BTreeMap::new();
+    let surface_half = |name: &str| {
+        robot
+            .description
+            .surfaces
+            .iter()
+            .find(|s| s.name == name)
+            .map(|s| s.half_extents_m)
+    };
+    for c in scenario.start.contacts() {
+        limb_surfaces.insert(
+            c.limb.clone(),
+            (c.name.clone(), [c.half_extents.x_m(), c.half_extents.y_m()]),
+        );
+    }
+    for (limb, name) in &scenario.file.limb_surfaces {
+        let half = surface_half(name).ok_or_else(|| {
+            invalid(InvalidValue::new(
+                format!("limb_surfaces.{limb}"),
+                format!("the robot has no contact surface `{name}`"),
+            ))
+        })?;
+        limb_surfaces.insert(limb.clone(), (name.clone(), half));
+    }
+    for (i, step) in scenario.file.goal.iter().enumerate() {
+        for (j, t) in step.tasks.iter().enumerate() {
+            let field = format!("goal[{i}].tasks[{j}]");
+            if let TaskFile::Stance { .. } = t {
+                return Err(invalid(InvalidValue::new(
+                    format!("{field}.stance"),
+                    "whole-stance goals are not supported by the search yet: give `place` and `release` tasks",
+                )));
+            }
+            if let Some(limb) = t.limb() {
+                if !limb_surfaces.contains_key(limb) {
+                    return Err(invalid(InvalidValue::new(
+                        field.clone(),
+                        format!(
+                            "limb `{limb}` has no robot contact surface: add it to `limb_surfaces`"
+                        ),
+                    )));
+                }
+            }
+        }
+        if step.tasks.len() > 63 {
+            return Err(invalid(InvalidValue::new(
+                format!("goal[{i}].tasks"),
+                "at most 63 tasks per step",
+            )));
+        }
+    }
+    let start_contacts: Vec<NodeContact> = scenario
+        .file
+        .start
+        .contacts
+        .iter()
+        .zip(scenario.start.contacts())
+        .map(|(f, c)| NodeContact {
+            name: c.name.clone(),
+            limb: c.limb.clone(),
+            surface: scenario
+                .surfaces
+                .iter()
+                .position(|s| s.name == f.surface)
+                .unwrap_or(0),
+            pose_world_patch: NodeContact::canonical_pose(&c.pose_world_surface),
+            half_extents_m: [c.half_extents.x_m(), c.half_extents.y_m()],
+            friction: c.friction.get(),
+            bounds_n: f.contact.normal_force_n,
+            sliding: false,
+            regulated: None,
+            force_local_n: [0.0; 3],
+        })
+        .collect();
+    let mut checker = Checker::new(
+        robot,
+        &scenario.surfaces,
+        Environment::new(scenario.obstacles.clone()),
+        settings,
+        scenario.start.mass_kg(),
+        scenario.start.gravity_world_mps2(),
+    )?;
+    let runner = MoveRunner {
+        checker: &mut checker,
+        limb_surfaces: &limb_surfaces,
+    };
+    let mut search = Search {
+        scenario,
+        settings,
+        runner,
+        stats: SearchStats::default(),
+        progress_every,
+    };
+    let start = match search.start(start_contacts) {
+        Ok(n) => n,
+        Err(b) => {
+            return Ok((
+                PlanOutcome::NoPlan(NoPlan {
+                    reason: "the start stance fails its checks".to_owned(),
+                    step: 0,
+                    step_name: "start".to_owned(),
+                    path: vec!["start".to_owned()],
+                    contacts: Vec::new(),
+                    blocked: vec![("start".to_owned(), b)],
+                }),
+                search.stats,
+            ))
+        }
+    };
+    let result = search.run(start);
+    let stats = search.stats;
+    let states = match result {
+        SearchResult::NoPlan(n) => return Ok((PlanOutcome::NoPlan(n), stats)),
+        SearchResult::Found(states) => states,
+    };
+    let states = states
+        .into_iter()
+        .enumerate()
+        .map(|(i, mut s)| {
+            s.name = format!("{i:02}_{}", s.name);
+            s
+        })
+        .collect();
+    let plan = Plan {
+        format: PLAN_FORMAT.to_owned(),
+        name: scenario.file.name.clone(),
+        description: scenario.file.description.clone(),
+        scenario: Some(normalize(scenario_path).display().to_string()),
+        robot: Some(normalize(&scenario.robot_dir).display().to_string()),
+        mass_kg: scenario.file.mass_kg,
+        gravity_world_mps2: scenario.file.gravity_world_mps2,
+        margin: settings.margin,
+        surfaces: scenario.file.surfaces.clone(),
+        obstacles: scenario.file.obstacles.clone(),
+        states,
+    };
+    Ok((PlanOutcome::Planned(Box::new(plan)), stats))
+}

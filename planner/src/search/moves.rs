@@ -1,0 +1,667 @@
+//! The transitions of the stance graph, each a short sequence of plan states: add a contact
+//! (swing and landing at a candidate placement), remove one (unloading first), fixed→sliding,
+//! slide, sliding→fixed (a slide move switches, ramps, slides and sticks), and the tasks' own
+//! motions (wiping circles, straight slides, a CoM region).
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::{Isometry3, Point2, Translation3, UnitQuaternion, Vector2, Vector3};
+
+use super::checks::{Blocked, Checker, StateSpec};
+use super::node::{Node, NodeContact};
+use super::timing::time_path;
+use crate::plan::{Completion, NormalForceTarget, StateKind};
+use crate::scenario::{Rotation, SlideFile, Surface, WipeCircleFile};
+
+/// Directions tried for the centre of a wiping circle.
+const CIRCLE_DIRECTIONS: usize = 8;
+
+/// A slide of one contact: its name, limb, normal force, path and minimum duration.
+type SlidePath<'p> = (
+    String,
+    String,
+    f64,
+    Box<dyn Fn(f64) -> Isometry3<f64> + 'p>,
+    Option<f64>,
+);
+
+/// A move the search may try from a node.
+#[derive(Clone, Debug)]
+pub enum Move {
+    /// Swing `limb` (free) to a placement on `surface` and land at `normal_force_n`.
+    Add {
+        limb: String,
+        surface: usize,
+        pose_world_patch: Isometry3<f64>,
+        normal_force_n: f64,
+        duration_s: Option<f64>,
+    },
+    /// Unload (if regulated) and release `limb`.
+    Remove { limb: String },
+    /// Slide `limb`'s contact on its surface to `target` (switch, ramp, slide, stick).
+    SlideTo {
+        limb: String,
+        target: Isometry3<f64>,
+        normal_force_n: f64,
+        duration_s: Option<f64>,
+    },
+    /// The wiping circles of a step, together.
+    Wipe(Vec<WipeCircleFile>),
+    /// A straight slide task.
+    Slide(SlideFile),
+    /// Move the CoM into a box.
+    ComRegion([f64; 3], [f64; 3]),
+}
+
+impl Move {
+    pub fn label(&self, surfaces: &[Surface]) -> String {
+        match self {
+            Move::Add {
+                limb,
+                surface,
+                pose_world_patch,
+                ..
+            } => {
+                let p = pose_world_patch.translation.vector;
+                format!(
+                    "{limb} to {} at [{:.3}, {:.3}, {:.3}]",
+                    surfaces[*surface].name, p.x, p.y, p.z
+                )
+            }
+            Move::Remove { limb } => format!("release {limb}"),
+            Move::SlideTo { limb, target, .. } => {
+                let p = target.translation.vector;
+                format!("slide {limb} to [{:.3}, {:.3}, {:.3}]", p.x, p.y, p.z)
+            }
+            Move::Wipe(w) => format!(
+                "wipe with {}",
+                w.iter()
+                    .map(|w| w.limb.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" and ")
+            ),
+            Move::Slide(s) => format!("slide {} by {:?} m", s.limb, s.displacement_local_m),
+            Move::ComRegion(..) => "CoM into its region".to_owned(),
+        }
+    }
+}
+
+/// Builds and checks the states of moves; `step` names them.
+pub struct MoveRunner<'c, 'a> {
+    pub checker: &'c mut Checker<'a>,
+    pub limb_surfaces: &'c std::collections::BTreeMap<String, (String, [f64; 2])>,
+}
+
+/// The result of a move: its states and the node after it.
+pub struct MoveResult {
+    pub node: Node,
+    pub stance_checks: usize,
+}
+
+impl MoveRunner<'_, '_> {
+    fn settings(&self) -> &super::settings::SearchSettings {
+        self.checker.settings
+    }
+
+    /// Runs `spec` after `node`'s last state and appends it.
+    fn push(
+        &mut self,
+        node: &mut Node,
+        spec: StateSpec,
+        checks: &mut usize,
+    ) -> Result<(), Blocked> {
+        let f = self
+            .checker
+            .finish(&node.contacts, node.com_world_m, spec)?;
+        *checks += f.stance_checks;
+        node.contacts = f.contacts;
+        node.com_world_m = f.com_world_m;
+        node.q = f.q;
+        node.states.push(f.state);
+        Ok(())
+    }
+
+    fn ramp_spec(
+        &self,
+        node: &Node,
+        name: String,
+        targets: &[(String, f64)],
+        tolerance_n: f64,
+    ) -> Option<StateSpec> {
+        let s = self.settings();
+        let mut contacts = node.contacts.clone();
+        let mut completion = vec![Completion::TimeElapsed];
+        let mut changed = false;
+        for c in contacts.iter_mut() {
+            if let Some((_, f)) = targets.iter().find(|(n, _)| *n == c.name) {
+                let from = c.regulated.map_or(c.force_local_n[2], |t| t.target_n);
+                if c.regulated.is_some_and(|t| (t.target_n - f).abs() < 1e-9) {
+                    continue;
+                }
+                changed = true;
+                c.regulated = Some(NormalForceTarget {
+                    target_n: *f,
+                    from_n: Some((from * 1e4).round() / 1e4),
+                    ramp_duration_s: s.ramp_duration_s,
+                    tolerance_n,
+                });
+                completion.push(Completion::NormalForceReached {
+                    contact: c.name.clone(),
+                    target_n: *f,
+                    tolerance_n,
+                    timeout_s: s.ramp_duration_s + 1.0,
+                });
+            }
+        }
+        changed.then_some(StateSpec {
+            name,
+            kind: StateKind::ForceRamp,
+            contacts,
+            trajectories: Vec::new(),
+            duration_s: s.ramp_duration_s,
+            completion,
+            added: None,
+            com_box: None,
+        })
+    }
+
+    /// Holds a regulated force at its target (no ramp) for the next state.
+    fn held(c: &mut NodeContact) {
+        if let Some(t) = c.regulated.as_mut() {
+            t.from_n = None;
+            t.ramp_duration_s = 0.0;
+        }
+    }
+
+    fn switch_spec(&self, node: &Node, name: String, limbs: &[&str], sliding: bool) -> StateSpec {
+        let mut contacts = node.contacts.clone();
+        for c in contacts.iter_mut() {
+            Self::held(c);
+            if limbs.contains(&c.limb.as_str()) {
+                c.sliding = sliding;
+            }
+        }
+        StateSpec {
+            name,
+            kind: if sliding {
+                StateKind::FixedToSliding
+            } else {
+                StateKind::SlidingToFixed
+            },
+            contacts,
+            trajectories: Vec::new(),
+            duration_s: self.settings().switch_duration_s,
+            completion: vec![Completion::TimeElapsed],
+            added: None,
+            com_box: None,
+        }
+    }
+
+    /// Runs `m` from `node` (a copy becomes the child).
+    pub fn run(&mut self, node: &Node, m: &Move, step_name: &str) -> Result<MoveResult, Blocked> {
+        let mut child = node.clone();
+        child.states = Vec::new();
+        let mut checks = 0;
+        let surfaces = self.checker.surfaces;
+        match m {
+            Move::Add {
+                limb,
+                surface,
+                pose_world_patch,
+                normal_force_n,
+                duration_s,
+            } => {
+                let Some((name, half)) = self.limb_surfaces.get(limb) else {
+                    return Err(Blocked {
+                        check: "reachability",
+                        detail: format!("{limb} has no robot contact surface (limb_surfaces)"),
+                    });
+                };
+                let start = self
+                    .checker
+                    .surface_pose(&node.q, name)
+                    .unwrap_or(*pose_world_patch);
+                let end = NodeContact::canonical_pose(pose_world_patch);
+                let s = self.settings().clone();
+                let n0 = start.rotation * Vector3::z();
+                let n1 = end.rotation * Vector3::z();
+                let lift = (n0 + n1).try_normalize(1e-9).unwrap_or(n1);
+                let h = s.swing_height_m;
+                let path = |u: f64| {
+                    let p = start.translation.vector.lerp(&end.translation.vector, u)
+                        + lift * (h * (PI * u).sin());
+                    Isometry3::from_parts(
+                        Translation3::from(p),
+                        start.rotation.slerp(&end.rotation, u),
+                    )
+                };
+                let trajectory =
+                    time_path(name, &path, s.swing_limits, *duration_s, s.sample_period_s)
+                        .map_err(|e| Blocked {
+                            check: "timing",
+                            detail: e.0,
+                        })?;
+                let duration = trajectory.waypoints.last().map_or(1.0, |w| w.time_s);
+                let mut contacts = node.contacts.clone();
+                contacts.iter_mut().for_each(Self::held);
+                contacts.push(NodeContact {
+                    name: name.clone(),
+                    limb: limb.clone(),
+                    surface: *surface,
+                    pose_world_patch: end,
+                    half_extents_m: *half,
+                    friction: surfaces[*surface].friction,
+                    bounds_n: None,
+                    sliding: false,
+                    // Regulated from first touch (the band's low end at 0 N) to the landing force.
+                    regulated: Some(NormalForceTarget {
+                        target_n: *normal_force_n,
+                        from_n: Some(s.landing_tolerance_n),
+                        ramp_duration_s: duration,
+                        tolerance_n: s.landing_tolerance_n,
+                    }),
+                    force_local_n: [0.0; 3],
+                });
+                let spec = StateSpec {
+                    name: format!("{step_name}_{limb}_to_{}", surfaces[*surface].name),
+                    kind: StateKind::AddContact,
+                    contacts,
+                    trajectories: vec![trajectory],
+                    duration_s: duration,
+                    completion: vec![Completion::NormalForceReached {
+                        contact: name.clone(),
+                        target_n: *normal_force_n,
+                        tolerance_n: s.landing_tolerance_n,
+                        timeout_s: duration + 2.0,
+                    }],
+                    added: Some(name.clone()),
+                    com_box: None,
+                };
+                self.push(&mut child, spec, &mut checks)?;
+            }
+            Move::Remove { limb } => {
+                let Some(c) = node.contact(limb).cloned() else {
+                    return Err(Blocked {
+                        check: "continuity",
+                        detail: format!("{limb} is not in contact"),
+                    });
+                };
+                if c.regulated.is_some() {
+                    let release = self.settings().release_force_n;
+                    if let Some(spec) = self.ramp_spec(
+                        &child,
+                        format!("{step_name}_unload_{limb}"),
+                        &[(c.name.clone(), release)],
+                        self.settings().landing_tolerance_n,
+                    ) {
+                        self.push(&mut child, spec, &mut checks)?;
+                    }
+                }
+                let mut contacts: Vec<NodeContact> = child
+                    .contacts
+                    .iter()
+                    .filter(|x| x.limb != *limb)
+                    .cloned()
+                    .collect();
+                contacts.iter_mut().for_each(Self::held);
+                let spec = StateSpec {
+                    name: format!("{step_name}_release_{limb}"),
+                    kind: StateKind::RemoveContact,
+                    contacts,
+                    trajectories: Vec::new(),
+                    duration_s: self.settings().switch_duration_s,
+                    completion: vec![Completion::TimeElapsed],
+                    added: None,
+                    com_box: None,
+                };
+                self.push(&mut child, spec, &mut checks)?;
+            }
+            Move::SlideTo {
+                limb,
+                target,
+                normal_force_n,
+                duration_s,
+            } => {
+                let Some(c) = node.contact(limb).cloned() else {
+                    return Err(Blocked {
+                        check: "continuity",
+                        detail: format!("{limb} is not in contact"),
+                    });
+                };
+                let start = c.pose_world_patch;
+                let end = NodeContact::canonical_pose(target);
+                let path = move |u: f64| {
+                    Isometry3::from_parts(
+                        Translation3::from(
+                            start.translation.vector.lerp(&end.translation.vector, u),
+                        ),
+                        start.rotation.slerp(&end.rotation, u),
+                    )
+                };
+                self.slide_sequence(
+                    &mut child,
+                    &[(
+                        c.name.clone(),
+                        limb.clone(),
+                        *normal_force_n,
+                        Box::new(path),
+                        *duration_s,
+                    )],
+                    step_name,
+                    &mut checks,
+                )?;
+            }
+            Move::Slide(task) => {
+                let Some(c) = node.contact(&task.limb).cloned() else {
+                    return Err(Blocked {
+                        check: "continuity",
+                        detail: format!("{} must be in contact to slide", task.limb),
+                    });
+                };
+                let start = c.pose_world_patch;
+                let d = start.rotation
+                    * Vector3::new(
+                        task.displacement_local_m[0],
+                        task.displacement_local_m[1],
+                        0.0,
+                    );
+                let path = move |u: f64| {
+                    Isometry3::from_parts(
+                        Translation3::from(start.translation.vector + d * u),
+                        start.rotation,
+                    )
+                };
+                self.slide_sequence(
+                    &mut child,
+                    &[(
+                        c.name.clone(),
+                        task.limb.clone(),
+                        task.normal_force_n,
+                        Box::new(path),
+                        Some(task.duration_s),
+                    )],
+                    step_name,
+                    &mut checks,
+                )?;
+            }
+            Move::Wipe(wipes) => {
+                // The circles' centres: the same direction from each placement, the first of
+                // 8 (from the patch's −x) for which every check passes.
+                let mut last = None;
+                for direction in 0..CIRCLE_DIRECTIONS {
+                    let mut paths: Vec<SlidePath<'_>> = Vec::new();
+                    let mut fits = true;
+                    for w in wipes {
+                        let Some(c) = node.contact(&w.limb).cloned() else {
+                            return Err(Blocked {
+                                check: "continuity",
+                                detail: format!("{} must be on {} to wipe", w.limb, w.surface),
+                            });
+                        };
+                        let surface = &surfaces[c.surface];
+                        let Some(path) = circle_on(surface, &c, w, direction) else {
+                            fits = false;
+                            last = Some(Blocked {
+                                check: "on_surface",
+                                detail: format!(
+                                    "no circle of radius {} m through {}'s placement fits on {}",
+                                    w.radius_m, c.name, surface.name
+                                ),
+                            });
+                            break;
+                        };
+                        paths.push((
+                            c.name.clone(),
+                            w.limb.clone(),
+                            w.normal_force_n,
+                            path,
+                            Some(w.period_s * w.turns as f64),
+                        ));
+                    }
+                    if !fits {
+                        continue;
+                    }
+                    let mut attempt = child.clone();
+                    let mut attempt_checks = 0;
+                    match self.slide_sequence(&mut attempt, &paths, step_name, &mut attempt_checks)
+                    {
+                        Ok(()) => {
+                            checks += attempt_checks;
+                            child = attempt;
+                            last = None;
+                            break;
+                        }
+                        Err(b) => {
+                            checks += attempt_checks;
+                            last = Some(b);
+                        }
+                    }
+                }
+                if let Some(b) = last {
+                    return Err(b);
+                }
+            }
+            Move::ComRegion(min, max) => {
+                let mut contacts = node.contacts.clone();
+                contacts.iter_mut().for_each(Self::held);
+                let spec = StateSpec {
+                    name: format!("{step_name}_com_to_region"),
+                    kind: StateKind::Hold,
+                    contacts,
+                    trajectories: Vec::new(),
+                    duration_s: self.settings().ramp_duration_s,
+                    completion: vec![Completion::TimeElapsed],
+                    added: None,
+                    com_box: Some((*min, *max)),
+                };
+                self.push(&mut child, spec, &mut checks)?;
+            }
+        }
+        Ok(MoveResult {
+            node: child,
+            stance_checks: checks,
+        })
+    }
+
+    /// Ramp to the sliding forces, fixed→sliding, slide along the paths together, sliding→fixed.
+    #[allow(clippy::type_complexity)]
+    fn slide_sequence(
+        &mut self,
+        node: &mut Node,
+        paths: &[SlidePath<'_>],
+        step_name: &str,
+        checks: &mut usize,
+    ) -> Result<(), Blocked> {
+        let s = self.settings().clone();
+        let limbs: Vec<&str> = paths.iter().map(|p| p.1.as_str()).collect();
+        let forces: Vec<(String, f64)> = paths.iter().map(|p| (p.0.clone(), p.2)).collect();
+        let tag = limbs.join("_and_");
+        let tolerance = s.force_tolerance_n;
+        if let Some(spec) =
+            self.ramp_spec(node, format!("{step_name}_load_{tag}"), &forces, tolerance)
+        {
+            self.push(node, spec, checks)?;
+        }
+        let spec = self.switch_spec(node, format!("{step_name}_{tag}_to_sliding"), &limbs, true);
+        self.push(node, spec, checks)?;
+        let mut trajectories = Vec::new();
+        let mut ends = Vec::new();
+        for (name, _, _, path, min_duration) in paths {
+            let t = time_path(
+                name,
+                path.as_ref(),
+                s.slide_limits,
+                *min_duration,
+                s.sample_period_s,
+            )
+            .map_err(|e| Blocked {
+                check: "timing",
+                detail: e.0,
+            })?;
+            ends.push((name.clone(), path(1.0)));
+            trajectories.push(t);
+        }
+        // Together: every trajectory lasts the longest one's duration (the shorter ones re-timed to it).
+        let duration = trajectories
+            .iter()
+            .map(|t| t.waypoints.last().map_or(0.0, |w| w.time_s))
+            .fold(0.0, f64::max);
+        for (k, (name, _, _, path, _)) in paths.iter().enumerate() {
+            let d = trajectories[k].waypoints.last().map_or(0.0, |w| w.time_s);
+            if d < duration - 1e-9 {
+                trajectories[k] = time_path(
+                    name,
+                    path.as_ref(),
+                    s.slide_limits,
+                    Some(duration),
+                    s.sample_period_s,
+                )
+                .map_err(|e| Blocked {
+                    check: "timing",
+                    detail: e.0,
+                })?;
+            }
+        }
+        let duration = trajectories
+            .iter()
+            .map(|t| t.waypoints.last().map_or(0.0, |w| w.time_s))
+            .fold(0.0, f64::max);
+        // Every sample of a sliding contact must stay on its surface.
+        for t in &trajectories {
+            let Some(c) = node.contacts.iter().find(|c| c.name == t.contact) else {
+                continue;
+            };
+            let surface = &self.checker.surfaces[c.surface];
+            for w in &t.waypoints {
+                let pose = crate::plan::pose_from_file(w.position_world_m, w.rpy_world_rad);
+                surface
+                    .check_patch(&pose, c.half_extents_m)
+                    .map_err(|off| Blocked {
+                        check: "on_surface",
+                        detail: format!(
+                            "{} slides off {} at t = {:.2} s: {off}",
+                            c.name, surface.name, w.time_s
+                        ),
+                    })?;
+            }
+        }
+        let mut contacts = node.contacts.clone();
+        for c in contacts.iter_mut() {
+            Self::held(c);
+            if let Some((_, end)) = ends.iter().find(|(n, _)| *n == c.name) {
+                c.pose_world_patch = NodeContact::canonical_pose(end);
+            }
+        }
+        let spec = StateSpec {
+            name: format!("{step_name}_slide_{tag}"),
+            kind: StateKind::Slide,
+            contacts,
+            trajectories,
+            duration_s: duration,
+            completion: vec![Completion::TimeElapsed],
+            added: None,
+            com_box: None,
+        };
+        self.push(node, spec, checks)?;
+        let spec = self.switch_spec(node, format!("{step_name}_{tag}_to_fixed"), &limbs, false);
+        self.push(node, spec, checks)?;
+        Ok(())
+    }
+}
+
+/// The circle a wipe follows from the contact's placement: starting there, in the contact's
+/// plane, its centre in direction number `direction` of [`CIRCLE_DIRECTIONS`] (from −x of the
+/// patch), if every point keeps the patch on the surface.
+fn circle_on<'p>(
+    surface: &Surface,
+    c: &NodeContact,
+    w: &WipeCircleFile,
+    direction: usize,
+) -> Option<Box<dyn Fn(f64) -> Isometry3<f64> + 'p>> {
+    let start = c.pose_world_patch;
+    let sign = match w.direction {
+        Rotation::CounterClockwise => 1.0,
+        Rotation::Clockwise => -1.0,
+    };
+    let turns = w.turns as f64;
+    let r = w.radius_m;
+    {
+        let k = direction;
+        let phi = PI + TAU * k as f64 / CIRCLE_DIRECTIONS as f64;
+        // Centre at r·(cos φ, sin φ) in the patch plane; the start at angle φ + π from it.
+        let centre = Point2::new(r * phi.cos(), r * phi.sin());
+        let a0 = phi + PI;
+        let at = move |u: f64| {
+            let a = a0 + sign * TAU * turns * u;
+            let local = centre.coords + Vector2::new(r * a.cos(), r * a.sin());
+            Isometry3::from_parts(
+                Translation3::from(start * nalgebra::Point3::new(local.x, local.y, 0.0)),
+                start.rotation,
+            )
+        };
+        let fits = (0..=64).all(|i| {
+            surface
+                .check_patch(&at(i as f64 / 64.0), c.half_extents_m)
+                .is_ok()
+        });
+        if fits {
+            return Some(Box::new(at));
+        }
+    }
+    None
+}
+
+/// Candidate placements of a patch with `half_extents` on `surface`, near `desired` (world):
+/// the desired point projected on the plane and pulled inside the outline, then points around
+/// it at `spread` (deterministic order), orientation `rotation` (about the surface normal).
+pub fn candidates_on(
+    surface: &Surface,
+    desired: &Vector3<f64>,
+    yaw_surface_rad: f64,
+    half_extents: [f64; 2],
+    spread_m: f64,
+    count: usize,
+) -> Vec<Isometry3<f64>> {
+    let rotation = surface.pose_world_surface.rotation
+        * UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_surface_rad);
+    let local = surface.pose_world_surface.inverse() * nalgebra::Point3::from(*desired);
+    let base = Vector2::new(local.x, local.y);
+    let offsets = [
+        Vector2::new(0.0, 0.0),
+        Vector2::new(-1.0, 0.0),
+        Vector2::new(0.0, 1.0),
+        Vector2::new(0.0, -1.0),
+        Vector2::new(1.0, 0.0),
+    ];
+    let mut out: Vec<Isometry3<f64>> = Vec::new();
+    for o in offsets.iter() {
+        if out.len() >= count {
+            break;
+        }
+        let mut p = base + o * spread_m;
+        // Pull towards the surface frame's origin until the patch fits (≤ 20 halvings).
+        let mut fits = None;
+        for _ in 0..20 {
+            let pose = Isometry3::from_parts(
+                Translation3::from(
+                    surface.pose_world_surface * nalgebra::Point3::new(p.x, p.y, 0.0),
+                ),
+                rotation,
+            );
+            if surface.check_patch(&pose, half_extents).is_ok() {
+                fits = Some(pose);
+                break;
+            }
+            p *= 0.8;
+        }
+        if let Some(pose) = fits {
+            let dup = out
+                .iter()
+                .any(|q| (q.translation.vector - pose.translation.vector).norm() < 0.01);
+            if !dup {
+                out.push(pose);
+            }
+        }
+    }
+    out
+}

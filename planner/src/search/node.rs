@@ -1,0 +1,144 @@
+//! A node of the stance graph: the contact set with modes and regulated forces, the CoM target,
+//! the posture found for it, and how far through the goal it is.
+
+use nalgebra::{DVector, Isometry3, Vector2};
+
+use crate::contact::{Contact, ContactMode, NormalForceBounds, SlidingMotion};
+use crate::plan::{pose_from_file, NormalForceTarget, PlanContact, PlanContactMode, PlanState};
+use crate::search::timing::rpy_of;
+use crate::stance::{ContactFile, ModeFile, NormalForceFile};
+
+/// A contact of a stance-graph node.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeContact {
+    /// The robot's contact surface, e.g. `RightFoot`.
+    pub name: String,
+    pub limb: String,
+    /// Index of the environment surface in the scenario's `surfaces`.
+    pub surface: usize,
+    pub pose_world_patch: Isometry3<f64>,
+    pub half_extents_m: [f64; 2],
+    pub friction: f64,
+    pub bounds_n: Option<NormalForceFile>,
+    pub sliding: bool,
+    /// The regulated normal force at the end of the last state, if regulated.
+    pub regulated: Option<NormalForceTarget>,
+    /// Force target of the last state (surface frame), N.
+    pub force_local_n: [f64; 3],
+}
+
+impl NodeContact {
+    /// The balance core's contact: fixed, or sliding with `velocity_local` at the normal force
+    /// `regulated_n`; the normal force held in `band_n` when given.
+    pub fn to_contact(
+        &self,
+        pose: &Isometry3<f64>,
+        band_n: Option<(f64, f64)>,
+        sliding: Option<(Vector2<f64>, f64)>,
+    ) -> Result<Contact, String> {
+        let mut c = ContactFile {
+            name: self.name.clone(),
+            limb: self.limb.clone(),
+            position_world_m: pose.translation.vector.into(),
+            rpy_world_rad: rpy_of(pose),
+            half_extents_m: self.half_extents_m,
+            friction: self.friction,
+            normal_force_n: self.bounds_n,
+            mode: ModeFile::Fixed,
+        }
+        .to_contact()
+        .map_err(|e| format!("{}: {e}", self.name))?;
+        // Exactly the pose (no round trip through rpy).
+        c.pose_world_surface = *pose;
+        if let Some((lo, hi)) = band_n {
+            c.normal_force = NormalForceBounds::new(lo.max(0.0), Some(hi))
+                .map_err(|e| format!("{}: {e}", self.name))?;
+        }
+        if let Some((v, f_n)) = sliding {
+            c.mode = ContactMode::Sliding(
+                SlidingMotion::new(v, f_n).map_err(|e| format!("{}: {e}", self.name))?,
+            );
+        }
+        Ok(c)
+    }
+
+    /// The plan's contact for the end of a state.
+    pub fn to_plan(&self, surfaces: &[crate::scenario::Surface]) -> PlanContact {
+        PlanContact {
+            name: self.name.clone(),
+            limb: self.limb.clone(),
+            surface: surfaces[self.surface].name.clone(),
+            position_world_m: self.pose_world_patch.translation.vector.into(),
+            rpy_world_rad: rpy_of(&self.pose_world_patch),
+            half_extents_m: self.half_extents_m,
+            friction: self.friction,
+            normal_force_bounds_n: self.bounds_n,
+            mode: if self.sliding {
+                PlanContactMode::Sliding
+            } else {
+                PlanContactMode::Fixed
+            },
+            force_target_local_n: self.force_local_n,
+            normal_force: self.regulated,
+        }
+    }
+
+    /// The pose as the plan file stores it (through rpy), so that the next state's continuity
+    /// is exact.
+    pub fn canonical_pose(pose: &Isometry3<f64>) -> Isometry3<f64> {
+        pose_from_file(pose.translation.vector.into(), rpy_of(pose))
+    }
+}
+
+/// A node of the search.
+#[derive(Clone, Debug)]
+pub struct Node {
+    pub contacts: Vec<NodeContact>,
+    pub com_world_m: [f64; 3],
+    /// The whole-body posture of the last state's end.
+    pub q: DVector<f64>,
+    /// Index of the goal step being worked on (`goal.len()`: done).
+    pub step: usize,
+    /// Tasks of the current step already achieved (bit i: task i).
+    pub done: u64,
+    /// The plan states of the move that led here (empty for the start).
+    pub states: Vec<PlanState>,
+    pub parent: Option<usize>,
+    /// Moves from the start.
+    pub moves: usize,
+    /// What the move was, for progress and reports.
+    pub label: String,
+}
+
+impl Node {
+    pub fn contact(&self, limb: &str) -> Option<&NodeContact> {
+        self.contacts.iter().find(|c| c.limb == limb)
+    }
+
+    /// A key that identifies the stance up to 1 mm / 1 mrad, for duplicate detection.
+    pub fn key(&self) -> String {
+        let mut parts: Vec<String> = self
+            .contacts
+            .iter()
+            .map(|c| {
+                let p = c.pose_world_patch.translation.vector;
+                let r = rpy_of(&c.pose_world_patch);
+                format!(
+                    "{}@{}:{:.3},{:.3},{:.3}/{:.3},{:.3},{:.3}/{}/{:?}",
+                    c.limb,
+                    c.surface,
+                    p.x,
+                    p.y,
+                    p.z,
+                    r[0],
+                    r[1],
+                    r[2],
+                    c.sliding,
+                    c.regulated.map(|t| (t.target_n * 10.0).round() as i64)
+                )
+            })
+            .collect();
+        parts.sort();
+        format!("{}|{}|{}", self.step, self.done, parts.join(";"))
+    }
+}
