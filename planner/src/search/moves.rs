@@ -165,8 +165,15 @@ impl MoveRunner<'_, '_> {
         })
     }
 
-    /// Holds a regulated force at its target (no ramp) for the next state.
+    /// Holds a regulated force at its target (no ramp) for the next state; a support contact
+    /// (a foot: normal within 45° of up) is regulated only while it lands or slides, and is
+    /// left to the balance's force distribution afterwards.
     fn held(c: &mut NodeContact) {
+        if !c.sliding
+            && (c.pose_world_patch.rotation * Vector3::z()).z > std::f64::consts::FRAC_1_SQRT_2
+        {
+            c.regulated = None;
+        }
         if let Some(t) = c.regulated.as_mut() {
             t.from_n = None;
             t.ramp_duration_s = 0.0;
