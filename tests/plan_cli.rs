@@ -1,0 +1,193 @@
+//! End-to-end tests of `planner plan`: the shipped scenarios are planned, the plans pass
+//! `planner validate` and equal the committed ones byte for byte (determinism); a scenario with
+//! no plan exits 1 naming the blocking check; tampered copies of a committed plan fail
+//! validation; bad scenarios exit 2 naming the field.
+
+use std::path::Path;
+
+use scenario_tests::{planner, scratch_dir, stderr, stdout, workspace_root};
+use serde_json::Value;
+
+const PAPER: &str = "environments/scenarios/paper-experiment.scenario.json";
+const PAPER_PLAN: &str = "plans/paper-experiment.plan.json";
+
+fn code(o: &std::process::Output) -> i32 {
+    o.status.code().expect("exit code")
+}
+
+#[test]
+fn the_paper_experiment_is_planned_validated_and_equals_the_committed_plan() {
+    let dir = scratch_dir("plan_cli", "paper");
+    let out = dir.join("paper-experiment.plan.json");
+    let o = planner(&["plan", PAPER, "-o", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code(&o), 0, "{}\n{}", stdout(&o), stderr(&o));
+    let v = planner(&["validate", out.to_str().unwrap()]);
+    assert_eq!(code(&v), 0, "{}", stdout(&v));
+    let planned = std::fs::read(&out).unwrap();
+    let committed = std::fs::read(workspace_root().join(PAPER_PLAN)).unwrap();
+    assert!(
+        planned == committed,
+        "the plan differs from the committed {PAPER_PLAN} (non-deterministic search, or regenerate it)"
+    );
+    // The plan holds the experiment's phases, in order.
+    let plan: Value = serde_json::from_slice(&planned).unwrap();
+    let kinds: Vec<&str> = plan["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["kind"].as_str().unwrap())
+        .collect();
+    for needed in [
+        "add_contact",
+        "force_ramp",
+        "fixed_to_sliding",
+        "slide",
+        "sliding_to_fixed",
+        "remove_contact",
+    ] {
+        assert!(kinds.contains(&needed), "{kinds:?}");
+    }
+    let slides = plan["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["kind"] == "slide")
+        .count();
+    assert_eq!(slides, 3, "co-wiping, shuffle back, shuffle forward");
+}
+
+#[test]
+fn no_way_through_exits_1_naming_the_blocking_check() {
+    let dir = scratch_dir("plan_cli", "none");
+    let out = dir.join("none.plan.json");
+    let o = planner(&[
+        "plan",
+        "environments/scenarios/no-way-through.scenario.json",
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code(&o), 1, "{}\n{}", stdout(&o), stderr(&o));
+    let s = stdout(&o);
+    assert!(s.contains("NO PLAN"), "{s}");
+    assert!(s.contains("deepest stance"), "{s}");
+    assert!(
+        s.contains("blocked:") && s.contains("balance") && s.contains("friction"),
+        "{s}"
+    );
+    assert!(!out.exists(), "no plan file is written");
+}
+
+/// Validates a tampered copy of the committed paper plan; returns the report.
+fn validate_tampered(name: &str, edit: impl FnOnce(&mut Value)) -> (i32, String) {
+    let mut plan: Value =
+        serde_json::from_slice(&std::fs::read(workspace_root().join(PAPER_PLAN)).unwrap()).unwrap();
+    edit(&mut plan);
+    let dir = scratch_dir("plan_cli", name);
+    let path = dir.join(format!("{name}.plan.json"));
+    std::fs::write(&path, serde_json::to_string_pretty(&plan).unwrap()).unwrap();
+    let o = planner(&["validate", path.to_str().unwrap()]);
+    (code(&o), stdout(&o))
+}
+
+fn state_index(plan: &Value, kind: &str) -> usize {
+    plan["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|s| s["kind"] == kind)
+        .unwrap()
+}
+
+#[test]
+fn tampered_copies_of_the_committed_plan_fail_validation() {
+    // A contact lifted 5 cm off its surface.
+    let (c, r) = validate_tampered("off-surface", |p| {
+        let k = state_index(p, "force_ramp");
+        let z = &mut p["states"][k]["contacts"][0]["position_world_m"][2];
+        *z = Value::from(z.as_f64().unwrap() + 0.05);
+    });
+    assert_eq!(c, 1, "{r}");
+    assert!(r.contains("on_surface") && r.contains("off surface"), "{r}");
+    // A force target far outside its friction cone.
+    let (c, r) = validate_tampered("beyond-friction", |p| {
+        let f = &mut p["states"][0]["contacts"][0]["force_target_local_n"];
+        let fz = f[2].as_f64().unwrap();
+        f[0] = Value::from(2.0 * fz);
+    });
+    assert_eq!(c, 1, "{r}");
+    assert!(
+        r.contains("friction") && r.contains("outside the friction cone"),
+        "{r}"
+    );
+    // The CoM moved 0.5 m forward, out of every support.
+    let (c, r) = validate_tampered("com-out", |p| {
+        let k = state_index(p, "slide");
+        let x = &mut p["states"][k]["com_target_world_m"][0];
+        *x = Value::from(x.as_f64().unwrap() + 0.5);
+    });
+    assert_eq!(c, 1, "{r}");
+    assert!(r.contains("balance"), "{r}");
+    // The landing on the slope removed: the left foot jumps there in the next state.
+    let (c, r) = validate_tampered("state-removed", |p| {
+        let k = state_index(p, "add_contact");
+        p["states"].as_array_mut().unwrap().remove(k);
+    });
+    assert_eq!(c, 1, "{r}");
+    assert!(r.contains("continuity"), "{r}");
+}
+
+fn plan_edited(name: &str, edit: impl FnOnce(String) -> String) -> (i32, String) {
+    let text = std::fs::read_to_string(workspace_root().join(PAPER)).unwrap();
+    let dir = scratch_dir("plan_cli", name);
+    // Same folder depth as the shipped scenarios, so the robot path resolves.
+    let path = workspace_root()
+        .join("environments/scenarios")
+        .join(format!(".test-{name}-{}.scenario.json", std::process::id()));
+    std::fs::write(&path, edit(text)).unwrap();
+    let out = dir.join("x.plan.json");
+    let o = planner(&[
+        "plan",
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let _ = std::fs::remove_file(&path);
+    (code(&o), stderr(&o))
+}
+
+#[test]
+fn bad_scenarios_exit_2_naming_the_field() {
+    let (c, e) = plan_edited("bad-limb-surface", |t| {
+        t.replacen("\"LeftHandBlock\"", "\"LeftHandBlok\"", 1)
+    });
+    assert_eq!(c, 2, "{e}");
+    assert!(
+        e.contains("limb_surfaces.left_hand") && e.contains("LeftHandBlok"),
+        "{e}"
+    );
+    let (c, e) = plan_edited("bad-margin", |t| {
+        t.replacen(
+            "\"mass_kg\": 39.0,",
+            "\"mass_kg\": 39.0, \"planning\": { \"margin\": -0.5 },",
+            1,
+        )
+    });
+    assert_eq!(c, 2, "{e}");
+    assert!(e.contains("planning.margin"), "{e}");
+    let (c, e) = plan_edited("bad-radius", |t| {
+        t.replacen("\"radius_m\": 0.10", "\"radius_m\": 0.0", 1)
+    });
+    assert_eq!(c, 2, "{e}");
+    assert!(e.contains("goal[3].tasks[0].wipe_circle.radius_m"), "{e}");
+    let missing = planner(&[
+        "plan",
+        "environments/scenarios/absent.scenario.json",
+        "-o",
+        "/dev/null",
+    ]);
+    assert_eq!(code(&missing), 2);
+    assert!(stderr(&missing).contains("absent.scenario.json"));
+    assert!(Path::new(PAPER).is_relative());
+}
