@@ -373,7 +373,12 @@ impl<'a> Checker<'a> {
             }
             c.force_local_n = f.map(|x| (x * 1e6).round() / 1e6);
         }
-        // Whole-body IK at the end (and along slides), then the swing's sweep.
+        // The swing's sweep, then the whole-body IK at the end (and along slides).
+        for t in &spec.trajectories {
+            if !contacts.iter().any(|c| c.name == t.contact && c.sliding) {
+                self.sweep(t)?;
+            }
+        }
         let q = self.reach(&contacts, com, &spec.name)?;
         for t in &spec.trajectories {
             let sliding = contacts.iter().any(|c| c.name == t.contact && c.sliding);
@@ -388,8 +393,6 @@ impl<'a> Checker<'a> {
                     }
                     self.reach(&at, com, &format!("{} at t = {:.2} s", spec.name, w.time_s))?;
                 }
-            } else {
-                self.sweep(&q, t)?;
             }
         }
         let state = PlanState {
@@ -496,9 +499,10 @@ impl<'a> Checker<'a> {
         Some(self.data.pose_world_frame[id.0])
     }
 
-    /// The swinging limb's collision shapes (its contact body and what it carries, posed as in
-    /// `q_end` relative to the patch) along the swing's interior waypoints vs every obstacle.
-    fn sweep(&mut self, q_end: &DVector<f64>, t: &Trajectory) -> Result<(), Blocked> {
+    /// The swinging limb's collision shapes (its contact body and what it carries, posed
+    /// relative to the patch as in half-sitting) along the swing's interior waypoints vs every
+    /// obstacle.
+    fn sweep(&mut self, t: &Trajectory) -> Result<(), Blocked> {
         let model = &self.robot.model;
         let Some(id) = model.frame_id(&t.contact) else {
             return Err(blocked(
@@ -506,7 +510,8 @@ impl<'a> Checker<'a> {
                 format!("no robot surface {}", t.contact),
             ));
         };
-        forward_kinematics(model, &mut self.data, q_end);
+        let posture = self.robot.description.half_sitting(model);
+        forward_kinematics(model, &mut self.data, &posture);
         let body = model.frame(id).body;
         let carried = |mut b: usize| loop {
             if b == body {

@@ -130,6 +130,7 @@ impl MoveRunner<'_, '_> {
     ) -> Option<StateSpec> {
         let s = self.settings();
         let mut contacts = node.contacts.clone();
+        contacts.iter_mut().for_each(Self::held);
         let mut completion = vec![Completion::TimeElapsed];
         let mut changed = false;
         for c in contacts.iter_mut() {
