@@ -16,8 +16,6 @@ use super::settings::SearchSettings;
 use crate::plan::{Completion, PlanState, StateKind};
 use crate::scenario::{Scenario, TaskFile};
 
-/// Normal force a limb lands with when the scenario does not say (an auxiliary contact), N.
-const AUXILIARY_LANDING_FORCE_N: f64 = 10.0;
 /// A placement counts as a support (step-length limited) when its normal is within 45° of up.
 const SUPPORT_NORMAL_Z: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
@@ -289,7 +287,7 @@ impl<'a> Search<'_, 'a> {
                                 limb: p.limb.clone(),
                                 surface: k,
                                 pose_world_patch: pose,
-                                normal_force_n: p.normal_force_n,
+                                normal_force_n: Some(p.normal_force_n),
                                 duration_s: if reach { p.duration_s } else { None },
                             },
                             0,
@@ -321,14 +319,14 @@ impl<'a> Search<'_, 'a> {
             ));
         }
         // Auxiliary contacts: a free limb that no task of this step moves, on each surface it
-        // may touch, near the CoM (raised to the chest, pushed a little towards the goal).
+        // may touch, near the CoM (raised 0.2 m, 0.2 m ahead towards the goal).
         let com = Vector3::from(node.com_world_m);
         let ahead = toward.map_or(Vector3::zeros(), |t| {
             let mut d = t - com;
             d.z = 0.0;
-            d.try_normalize(1e-9).map_or(Vector3::zeros(), |d| d * 0.1)
+            d.try_normalize(1e-9).map_or(Vector3::zeros(), |d| d * 0.2)
         });
-        let desired = com + Vector3::new(0.0, 0.0, 0.25) + ahead;
+        let desired = com + Vector3::new(0.0, 0.0, 0.2) + ahead;
         let limbs: Vec<(String, [f64; 2])> = self
             .runner
             .limb_surfaces
@@ -354,7 +352,7 @@ impl<'a> Search<'_, 'a> {
                                     limb: limb.clone(),
                                     surface: k,
                                     pose_world_patch: pose,
-                                    normal_force_n: AUXILIARY_LANDING_FORCE_N,
+                                    normal_force_n: None,
                                     duration_s: None,
                                 },
                                 0,
@@ -362,7 +360,8 @@ impl<'a> Search<'_, 'a> {
                         }
                     }
                 }
-                Some(c) => {
+                // An auxiliary hand follows the body along its surface (feet move by tasks).
+                Some(c) if (c.pose_world_patch.rotation * Vector3::z()).z <= SUPPORT_NORMAL_Z => {
                     let c = c.clone();
                     let surface = &self.scenario.surfaces[c.surface];
                     if let Some(pose) = candidates_on(surface, &desired, 0.0, *half, 0.0, 1).first()
@@ -376,7 +375,11 @@ impl<'a> Search<'_, 'a> {
                                 Move::SlideTo {
                                     limb: limb.clone(),
                                     target: pose,
-                                    normal_force_n: AUXILIARY_LANDING_FORCE_N,
+                                    // Slides at the force it holds.
+                                    normal_force_n: c
+                                        .regulated
+                                        .map_or(c.force_local_n[2], |t| t.target_n)
+                                        .max(1.0),
                                     duration_s: None,
                                 },
                                 0,
@@ -385,6 +388,7 @@ impl<'a> Search<'_, 'a> {
                     }
                     out.push((Move::Remove { limb: limb.clone() }, 0));
                 }
+                Some(_) => out.push((Move::Remove { limb: limb.clone() }, 0)),
             }
         }
         out

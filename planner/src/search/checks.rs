@@ -234,9 +234,26 @@ impl<'a> Checker<'a> {
             samples.push(Sample { label, contacts });
             Ok(())
         };
+        // The start: the previous contacts under this state's force regulation (a contact
+        // this state does not hold keeps its last one), the CoM shifting to this state's.
+        let start: Vec<NodeContact> = previous
+            .iter()
+            .map(|p| {
+                let mut c = p.clone();
+                if let Some(now) = spec.contacts.iter().find(|n| n.name == p.name) {
+                    c.regulated = now.regulated.map(|t| crate::plan::NormalForceTarget {
+                        target_n: t.start_n(),
+                        from_n: None,
+                        ramp_duration_s: 0.0,
+                        tolerance_n: t.tolerance_n,
+                    });
+                }
+                c
+            })
+            .collect();
         push(
             "start (previous contacts)".to_owned(),
-            self.contacts_at(previous, &[], f64::INFINITY, None),
+            self.contacts_at(&start, &[], f64::INFINITY, None),
         )?;
         if let Some(added) = &spec.added {
             push(

@@ -139,6 +139,7 @@ pub fn plan_scenario(
             sliding: false,
             regulated: None,
             force_local_n: [0.0; 3],
+            auxiliary: false,
         })
         .collect();
     let mut checker = Checker::new(

@@ -13,6 +13,9 @@ use super::timing::time_path;
 use crate::plan::{Completion, NormalForceTarget, StateKind};
 use crate::scenario::{Rotation, SlideFile, Surface, WipeCircleFile};
 
+/// Smallest landing force of an auxiliary contact, N (the paper's hand landings).
+const AUXILIARY_LANDING_FORCE_N: f64 = 10.0;
+
 /// Directions tried for the centre of a wiping circle.
 const CIRCLE_DIRECTIONS: usize = 8;
 
@@ -33,7 +36,8 @@ pub enum Move {
         limb: String,
         surface: usize,
         pose_world_patch: Isometry3<f64>,
-        normal_force_n: f64,
+        /// The landing force; `None`: the one the balance gives the new contact.
+        normal_force_n: Option<f64>,
         duration_s: Option<f64>,
     },
     /// Unload (if regulated) and release `limb`.
@@ -167,12 +171,12 @@ impl MoveRunner<'_, '_> {
     }
 
     /// Holds a regulated force at its target (no ramp) for the next state; a support contact
-    /// (a foot: normal within 45° of up) is regulated only while it lands or slides, and is
-    /// left to the balance's force distribution afterwards.
+    /// (a foot: normal within 45° of up) or an auxiliary one is regulated only while it lands,
+    /// ramps or slides, and is left to the balance's force distribution afterwards.
     fn held(c: &mut NodeContact) {
-        if !c.sliding
-            && (c.pose_world_patch.rotation * Vector3::z()).z > std::f64::consts::FRAC_1_SQRT_2
-        {
+        let support =
+            (c.pose_world_patch.rotation * Vector3::z()).z > std::f64::consts::FRAC_1_SQRT_2;
+        if !c.sliding && (support || c.auxiliary) {
             c.regulated = None;
         }
         if let Some(t) = c.regulated.as_mut() {
@@ -231,12 +235,41 @@ impl MoveRunner<'_, '_> {
                     .unwrap_or(*pose_world_patch);
                 let end = NodeContact::canonical_pose(pose_world_patch);
                 let s = self.settings().clone();
+                let mut new_contact = NodeContact {
+                    name: name.clone(),
+                    limb: limb.clone(),
+                    surface: *surface,
+                    pose_world_patch: end,
+                    half_extents_m: *half,
+                    friction: surfaces[*surface].friction,
+                    bounds_n: None,
+                    sliding: false,
+                    regulated: None,
+                    force_local_n: [0.0; 3],
+                    auxiliary: normal_force_n.is_none(),
+                };
+                // An auxiliary contact (no force asked by the scenario) lands at the default
+                // force; the balance distributes its force once it has landed.
+                let normal_force_n = normal_force_n.unwrap_or(AUXILIARY_LANDING_FORCE_N);
+                let normal_force_n = &normal_force_n;
                 let n0 = start.rotation * Vector3::z();
                 let n1 = end.rotation * Vector3::z();
                 let lift = (n0 + n1).try_normalize(1e-9).unwrap_or(n1);
-                let h = s.swing_height_m;
+                // Clear the higher end: a step up or down lifts by half the height change more.
+                let h = s.swing_height_m
+                    + 0.5
+                        * (end.translation.vector - start.translation.vector)
+                            .dot(&lift)
+                            .abs();
+                // Lift-off and landing mostly along the normals: the travel follows a
+                // smoothstep while the lift is a half sine along the mean of the start's and
+                // the end's normals (10 % of the travel at 60 % of the lift).
                 let path = |u: f64| {
-                    let p = start.translation.vector.lerp(&end.translation.vector, u)
+                    let travel = u * u * (3.0 - 2.0 * u);
+                    let p = start
+                        .translation
+                        .vector
+                        .lerp(&end.translation.vector, travel)
                         + lift * (h * (PI * u).sin());
                     Isometry3::from_parts(
                         Translation3::from(p),
@@ -252,24 +285,14 @@ impl MoveRunner<'_, '_> {
                 let duration = trajectory.waypoints.last().map_or(1.0, |w| w.time_s);
                 let mut contacts = node.contacts.clone();
                 contacts.iter_mut().for_each(Self::held);
-                contacts.push(NodeContact {
-                    name: name.clone(),
-                    limb: limb.clone(),
-                    surface: *surface,
-                    pose_world_patch: end,
-                    half_extents_m: *half,
-                    friction: surfaces[*surface].friction,
-                    bounds_n: None,
-                    sliding: false,
-                    // Regulated from first touch (the band's low end at 0 N) to the landing force.
-                    regulated: Some(NormalForceTarget {
-                        target_n: *normal_force_n,
-                        from_n: Some(s.landing_tolerance_n),
-                        ramp_duration_s: duration,
-                        tolerance_n: s.landing_tolerance_n,
-                    }),
-                    force_local_n: [0.0; 3],
+                // Regulated from first touch (the band's low end at 0 N) to the landing force.
+                new_contact.regulated = Some(NormalForceTarget {
+                    target_n: *normal_force_n,
+                    from_n: Some(s.landing_tolerance_n),
+                    ramp_duration_s: duration,
+                    tolerance_n: s.landing_tolerance_n,
                 });
+                contacts.push(new_contact);
                 let spec = StateSpec {
                     name: format!("{step_name}_{limb}_to_{}", surfaces[*surface].name),
                     kind: StateKind::AddContact,

@@ -25,6 +25,9 @@ pub struct NodeContact {
     pub regulated: Option<NormalForceTarget>,
     /// Force target of the last state (surface frame), N.
     pub force_local_n: [f64; 3],
+    /// Placed by the search to help the balance (no task asked for it): its force is left to
+    /// the balance once it has landed.
+    pub auxiliary: bool,
 }
 
 impl NodeContact {
