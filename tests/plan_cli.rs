@@ -57,6 +57,47 @@ fn the_paper_experiment_is_planned_validated_and_equals_the_committed_plan() {
 }
 
 #[test]
+fn the_narrow_corridor_is_planned_by_sliding_the_feet() {
+    let dir = scratch_dir("plan_cli", "corridor");
+    let out = dir.join("narrow-corridor.plan.json");
+    let o = planner(&[
+        "plan",
+        "environments/scenarios/narrow-corridor.scenario.json",
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code(&o), 0, "{}\n{}", stdout(&o), stderr(&o));
+    let v = planner(&["validate", out.to_str().unwrap()]);
+    assert_eq!(code(&v), 0, "{}", stdout(&v));
+    let planned = std::fs::read(&out).unwrap();
+    let committed =
+        std::fs::read(workspace_root().join("plans/narrow-corridor.plan.json")).unwrap();
+    assert!(
+        planned == committed,
+        "differs from plans/narrow-corridor.plan.json"
+    );
+    // The ledges block every step: no foot is ever added (lifted and landed); both feet slide.
+    let plan: Value = serde_json::from_slice(&planned).unwrap();
+    let states = plan["states"].as_array().unwrap();
+    for s in states.iter().filter(|s| s["kind"] == "add_contact") {
+        let added = s["trajectories"][0]["contact"].as_str().unwrap();
+        assert!(added.contains("Hand"), "a foot stepped: {added}");
+    }
+    for foot in ["RightFoot", "LeftFoot"] {
+        assert!(
+            states.iter().any(|s| s["kind"] == "slide"
+                && s["trajectories"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|t| t["contact"] == foot)),
+            "{foot} never slides"
+        );
+    }
+}
+
+#[test]
 fn no_way_through_exits_1_naming_the_blocking_check() {
     let dir = scratch_dir("plan_cli", "none");
     let out = dir.join("none.plan.json");
