@@ -123,7 +123,9 @@ pub fn time_path(
             limits,
             waypoints,
         };
-        if peak_fractions(&trajectory).iter().all(|&f| f <= 1.0 - 1e-9) {
+        // The profile meets its limits exactly on its constant-jerk and cruise phases, and the
+        // finite differences reproduce them to rounding: accept 1e-7 above (validate: 1e-6).
+        if peak_fractions(&trajectory).iter().all(|&f| f <= 1.0 + 1e-7) {
             return Ok(trajectory);
         }
         scale *= DERATE;
@@ -190,7 +192,7 @@ mod tests {
         assert_eq!(w[0].position_world_m, [0.0, 0.0, 0.0]);
         assert!((w[w.len() - 1].position_world_m[0] - 0.3).abs() < 1e-12);
         let f = peak_fractions(&t);
-        assert!(f.iter().all(|&x| x <= 1.0), "{f:?}");
+        assert!(f.iter().all(|&x| x <= 1.0 + 1e-7), "{f:?}");
         // Time-optimal for a 0.3 m line at 0.1 m/s: cruising most of the way (≥ 3 s).
         let d = w[w.len() - 1].time_s;
         assert!(d > 3.0 && d < 4.5, "{d}");
@@ -220,7 +222,7 @@ mod tests {
             assert!((d - r).abs() < 1e-9);
             assert!((p.rpy_world_rad[2] - 0.3).abs() < 1e-12);
         }
-        assert!(peak_fractions(&t).iter().all(|&x| x <= 1.0));
+        assert!(peak_fractions(&t).iter().all(|&x| x <= 1.0 + 1e-7));
     }
 
     #[test]
@@ -232,6 +234,8 @@ mod tests {
         };
         let t = time_path("hand", &circle, limits(), None, 0.02).unwrap();
         let f = peak_fractions(&t);
-        assert!(f.iter().all(|&x| x <= 1.0), "{f:?}");
+        assert!(f.iter().all(|&x| x <= 1.0 + 1e-7), "{f:?}");
+        // It was re-timed: its path speed stays below the limit.
+        assert!(f[0] < 0.95, "{f:?}");
     }
 }
