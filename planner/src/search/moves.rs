@@ -255,21 +255,11 @@ impl MoveRunner<'_, '_> {
                 let n0 = start.rotation * Vector3::z();
                 let n1 = end.rotation * Vector3::z();
                 let lift = (n0 + n1).try_normalize(1e-9).unwrap_or(n1);
-                // Clear the higher end: a step up or down lifts by half the height change more.
-                let h = s.swing_height_m
-                    + 0.5
-                        * (end.translation.vector - start.translation.vector)
-                            .dot(&lift)
-                            .abs();
-                // Lift-off and landing mostly along the normals: the travel follows a
-                // smoothstep while the lift is a half sine along the mean of the start's and
-                // the end's normals (10 % of the travel at 60 % of the lift).
+                let h = s.swing_height_m;
+                // The straight line lifted by a half sine of height `h` along the mean of the
+                // start's and the end's normals.
                 let path = |u: f64| {
-                    let travel = u * u * (3.0 - 2.0 * u);
-                    let p = start
-                        .translation
-                        .vector
-                        .lerp(&end.translation.vector, travel)
+                    let p = start.translation.vector.lerp(&end.translation.vector, u)
                         + lift * (h * (PI * u).sin());
                     Isometry3::from_parts(
                         Translation3::from(p),
