@@ -16,6 +16,8 @@ use super::settings::SearchSettings;
 use crate::plan::{Completion, PlanState, StateKind};
 use crate::scenario::{Scenario, TaskFile};
 
+/// Auxiliary placements farther than this from the point they aim at are not tried, m.
+const AUXILIARY_REACH_M: f64 = 0.5;
 /// A placement counts as a support (step-length limited) when its normal is within 45° of up.
 const SUPPORT_NORMAL_Z: f64 = std::f64::consts::FRAC_1_SQRT_2;
 
@@ -319,7 +321,7 @@ impl<'a> Search<'_, 'a> {
             ));
         }
         // Auxiliary contacts: a free limb that no task of this step moves, on each surface it
-        // may touch, near the CoM (raised 0.2 m, 0.2 m ahead towards the goal).
+        // may touch, near the CoM (raised 0.2 m, 0.2 m ahead towards the goal), within reach.
         let com = Vector3::from(node.com_world_m);
         let ahead = toward.map_or(Vector3::zeros(), |t| {
             let mut d = t - com;
@@ -340,13 +342,17 @@ impl<'a> Search<'_, 'a> {
             match node.contact(limb) {
                 None => {
                     for (k, surface) in self.scenario.surfaces.iter().enumerate() {
-                        if !surface.allows(limb)
-                            || (surface.pose_world_surface.rotation * Vector3::z()).z
-                                > SUPPORT_NORMAL_Z
-                        {
+                        if !surface.allows(limb) {
                             continue;
                         }
-                        for pose in candidates_on(surface, &desired, 0.0, *half, 0.15, count) {
+                        // Within an arm's length of the desired point (a floor is not).
+                        let near = |pose: &Isometry3<f64>| {
+                            (pose.translation.vector - desired).norm() <= AUXILIARY_REACH_M
+                        };
+                        for pose in candidates_on(surface, &desired, 0.0, *half, 0.15, count)
+                            .into_iter()
+                            .filter(near)
+                        {
                             out.push((
                                 Move::Add {
                                     limb: limb.clone(),

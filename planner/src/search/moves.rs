@@ -235,7 +235,7 @@ impl MoveRunner<'_, '_> {
                     .unwrap_or(*pose_world_patch);
                 let end = NodeContact::canonical_pose(pose_world_patch);
                 let s = self.settings().clone();
-                let mut new_contact = NodeContact {
+                let new_contact = NodeContact {
                     name: name.clone(),
                     limb: limb.clone(),
                     surface: *surface,
@@ -256,49 +256,78 @@ impl MoveRunner<'_, '_> {
                 let n1 = end.rotation * Vector3::z();
                 let lift = (n0 + n1).try_normalize(1e-9).unwrap_or(n1);
                 let h = s.swing_height_m;
-                // The straight line lifted by a half sine of height `h` along the mean of the
-                // start's and the end's normals.
-                let path = |u: f64| {
-                    let p = start.translation.vector.lerp(&end.translation.vector, u)
-                        + lift * (h * (PI * u).sin());
-                    Isometry3::from_parts(
-                        Translation3::from(p),
-                        start.rotation.slerp(&end.rotation, u),
-                    )
+                let (p0, p3) = (start.translation.vector, end.translation.vector);
+                // Two swing shapes, the second tried when the first's sweep collides:
+                // the straight line lifted by a half sine of `h` along the mean of the two
+                // normals; a cubic Bézier curve leaving along the start's normal and landing
+                // along the surface's (control points `2h / 0.75` off the ends: `2h` off the
+                // chord at mid-swing when the normals agree), which clears an edge the landing
+                // surface has between the limb and it (a handrail's).
+                let (p1, p2) = (p0 + n0 * (2.0 * h / 0.75), p3 + n1 * (2.0 * h / 0.75));
+                let sine = move |u: f64| p0.lerp(&p3, u) + lift * (h * (PI * u).sin());
+                let bezier = move |u: f64| {
+                    let v = 1.0 - u;
+                    p0 * (v * v * v)
+                        + p1 * (3.0 * v * v * u)
+                        + p2 * (3.0 * v * u * u)
+                        + p3 * (u * u * u)
                 };
-                let trajectory =
-                    time_path(name, &path, s.swing_limits, *duration_s, s.sample_period_s)
-                        .map_err(|e| Blocked {
-                            check: "timing",
-                            detail: e.0,
-                        })?;
-                let duration = trajectory.waypoints.last().map_or(1.0, |w| w.time_s);
-                let mut contacts = node.contacts.clone();
-                contacts.iter_mut().for_each(Self::held);
-                // Regulated from first touch (the band's low end at 0 N) to the landing force.
-                new_contact.regulated = Some(NormalForceTarget {
-                    target_n: *normal_force_n,
-                    from_n: Some(s.landing_tolerance_n),
-                    ramp_duration_s: duration,
-                    tolerance_n: s.landing_tolerance_n,
-                });
-                contacts.push(new_contact);
-                let spec = StateSpec {
-                    name: format!("{step_name}_{limb}_to_{}", surfaces[*surface].name),
-                    kind: StateKind::AddContact,
-                    contacts,
-                    trajectories: vec![trajectory],
-                    duration_s: duration,
-                    completion: vec![Completion::NormalForceReached {
-                        contact: name.clone(),
+                let shapes: [&dyn Fn(f64) -> Vector3<f64>; 2] = [&sine, &bezier];
+                let mut last = None;
+                for shape in shapes {
+                    let path = |u: f64| {
+                        Isometry3::from_parts(
+                            Translation3::from(shape(u)),
+                            // Turned to the landing orientation by 80 % of the swing, so the
+                            // last part approaches with the patch parallel to the surface.
+                            start.rotation.slerp(&end.rotation, (u / 0.8).min(1.0)),
+                        )
+                    };
+                    let trajectory =
+                        time_path(name, &path, s.swing_limits, *duration_s, s.sample_period_s)
+                            .map_err(|e| Blocked {
+                                check: "timing",
+                                detail: e.0,
+                            })?;
+                    let duration = trajectory.waypoints.last().map_or(1.0, |w| w.time_s);
+                    let mut contacts = node.contacts.clone();
+                    contacts.iter_mut().for_each(Self::held);
+                    // Regulated from first touch (the band's low end at 0 N) to the landing force.
+                    let mut landing = new_contact.clone();
+                    landing.regulated = Some(NormalForceTarget {
                         target_n: *normal_force_n,
+                        from_n: Some(s.landing_tolerance_n),
+                        ramp_duration_s: duration,
                         tolerance_n: s.landing_tolerance_n,
-                        timeout_s: duration + 2.0,
-                    }],
-                    added: Some(name.clone()),
-                    com_box: None,
-                };
-                self.push(&mut child, spec, &mut checks)?;
+                    });
+                    contacts.push(landing);
+                    let spec = StateSpec {
+                        name: format!("{step_name}_{limb}_to_{}", surfaces[*surface].name),
+                        kind: StateKind::AddContact,
+                        contacts,
+                        trajectories: vec![trajectory],
+                        duration_s: duration,
+                        completion: vec![Completion::NormalForceReached {
+                            contact: name.clone(),
+                            target_n: *normal_force_n,
+                            tolerance_n: s.landing_tolerance_n,
+                            timeout_s: duration + 2.0,
+                        }],
+                        added: Some(name.clone()),
+                        com_box: None,
+                    };
+                    match self.push(&mut child, spec, &mut checks) {
+                        Ok(()) => {
+                            last = None;
+                            break;
+                        }
+                        Err(b) if b.check == "swing_collision" => last = Some(b),
+                        Err(b) => return Err(b),
+                    }
+                }
+                if let Some(b) = last {
+                    return Err(b);
+                }
             }
             Move::Remove { limb } => {
                 let Some(c) = node.contact(limb).cloned() else {
