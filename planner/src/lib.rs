@@ -15,5 +15,6 @@ pub mod robot;
 pub mod scenario;
 pub mod search;
 pub mod stance;
+pub mod timing;
 
 pub use error::{Error, InvalidValue};
