@@ -291,6 +291,7 @@ impl<'a> Search<'_, 'a> {
                                 pose_world_patch: pose,
                                 normal_force_n: Some(p.normal_force_n),
                                 duration_s: if reach { p.duration_s } else { None },
+                                approach_speed_mps: p.approach_speed_mps,
                             },
                             0,
                         ));
@@ -360,6 +361,7 @@ impl<'a> Search<'_, 'a> {
                                     pose_world_patch: pose,
                                     normal_force_n: None,
                                     duration_s: None,
+                                    approach_speed_mps: None,
                                 },
                                 0,
                             ));

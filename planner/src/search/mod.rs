@@ -9,7 +9,6 @@ mod checks;
 mod moves;
 mod node;
 mod settings;
-pub mod timing;
 
 use std::collections::BTreeMap;
 use std::path::{Component, Path, PathBuf};

@@ -9,9 +9,11 @@ use nalgebra::{Isometry3, Point2, Translation3, UnitQuaternion, Vector2, Vector3
 
 use super::checks::{Blocked, Checker, StateSpec};
 use super::node::{Node, NodeContact};
-use super::timing::time_path;
 use crate::plan::{Completion, NormalForceTarget, StateKind};
 use crate::scenario::{Rotation, SlideFile, Surface, WipeCircleFile};
+use crate::timing::{
+    reach, swing, time_path, ArcLengthPath, CirclePath, DurationGoal, LinePath, TimingOptions,
+};
 
 /// Smallest landing force of an auxiliary contact, N (the paper's hand landings).
 const AUXILIARY_LANDING_FORCE_N: f64 = 10.0;
@@ -19,14 +21,54 @@ const AUXILIARY_LANDING_FORCE_N: f64 = 10.0;
 /// Directions tried for the centre of a wiping circle.
 const CIRCLE_DIRECTIONS: usize = 8;
 
-/// A slide of one contact: its name, limb, normal force, path and minimum duration.
-type SlidePath<'p> = (
-    String,
-    String,
-    f64,
-    Box<dyn Fn(f64) -> Isometry3<f64> + 'p>,
-    Option<f64>,
-);
+/// The path of a sliding contact.
+#[derive(Clone, Debug)]
+enum SlideShape {
+    Line(LinePath),
+    Circle(CirclePath),
+}
+
+/// A slide of one contact: its name, limb, normal force, path and duration goal.
+type SlidePath = (String, String, f64, SlideShape, DurationGoal);
+
+/// Approach distance of a landing along the surface normal (the part timed at the
+/// placement's approach speed), m.
+const APPROACH_DISTANCE_M: f64 = 0.03;
+
+/// `path` timed within `limits` (`planner::timing`) and sampled every `period_s`.
+fn timed<P: ArcLengthPath + Clone>(
+    name: &str,
+    path: &P,
+    limits: &crate::plan::MotionLimits,
+    options: &TimingOptions,
+    period_s: f64,
+) -> Result<crate::plan::Trajectory, Blocked> {
+    let blocked = |e: crate::timing::TimingError| Blocked {
+        check: "timing",
+        detail: format!("{name}: {e}"),
+    };
+    time_path(path, limits, options)
+        .map_err(blocked)?
+        .to_trajectory(name, period_s)
+        .map_err(blocked)
+}
+
+fn timed_slide(
+    name: &str,
+    shape: &SlideShape,
+    limits: &crate::plan::MotionLimits,
+    goal: DurationGoal,
+    period_s: f64,
+) -> Result<crate::plan::Trajectory, Blocked> {
+    let options = TimingOptions {
+        duration: goal,
+        approach_speed_mps: None,
+    };
+    match shape {
+        SlideShape::Line(p) => timed(name, p, limits, &options, period_s),
+        SlideShape::Circle(p) => timed(name, p, limits, &options, period_s),
+    }
+}
 
 /// A move the search may try from a node.
 #[derive(Clone, Debug)]
@@ -36,9 +78,11 @@ pub enum Move {
         limb: String,
         surface: usize,
         pose_world_patch: Isometry3<f64>,
-        /// The landing force; `None`: the one the balance gives the new contact.
+        /// The landing force; `None`: an auxiliary contact (the default force, then free).
         normal_force_n: Option<f64>,
         duration_s: Option<f64>,
+        /// Speed of the last centimetres along the normal, m/s.
+        approach_speed_mps: Option<f64>,
     },
     /// Unload (if regulated) and release `limb`.
     Remove { limb: String },
@@ -222,6 +266,7 @@ impl MoveRunner<'_, '_> {
                 pose_world_patch,
                 normal_force_n,
                 duration_s,
+                approach_speed_mps,
             } => {
                 let Some((name, half)) = self.limb_surfaces.get(limb) else {
                     return Err(Blocked {
@@ -252,43 +297,27 @@ impl MoveRunner<'_, '_> {
                 // force; the balance distributes its force once it has landed.
                 let normal_force_n = normal_force_n.unwrap_or(AUXILIARY_LANDING_FORCE_N);
                 let normal_force_n = &normal_force_n;
-                let n0 = start.rotation * Vector3::z();
-                let n1 = end.rotation * Vector3::z();
-                let lift = (n0 + n1).try_normalize(1e-9).unwrap_or(n1);
-                let h = s.swing_height_m;
-                let (p0, p3) = (start.translation.vector, end.translation.vector);
-                // Two swing shapes, the second tried when the first's sweep collides:
-                // the straight line lifted by a half sine of `h` along the mean of the two
-                // normals; a cubic Bézier curve leaving along the start's normal and landing
-                // along the surface's (control points `2h / 0.75` off the ends: `2h` off the
-                // chord at mid-swing when the normals agree), which clears an edge the landing
-                // surface has between the limb and it (a handrail's).
-                let (p1, p2) = (p0 + n0 * (2.0 * h / 0.75), p3 + n1 * (2.0 * h / 0.75));
-                let sine = move |u: f64| p0.lerp(&p3, u) + lift * (h * (PI * u).sin());
-                let bezier = move |u: f64| {
-                    let v = 1.0 - u;
-                    p0 * (v * v * v)
-                        + p1 * (3.0 * v * v * u)
-                        + p2 * (3.0 * v * u * u)
-                        + p3 * (u * u * u)
+                // Two swing shapes (`planner::timing`), the second tried when the first's
+                // sweep collides: `swing` lifts off along the start patch's normal by the swing
+                // height and lands along the surface's; `reach` goes straight to the approach
+                // point above the target (a limb in free space). The last 3 cm of both are
+                // timed at the placement's approach speed.
+                let options = TimingOptions {
+                    duration: duration_s.map_or(DurationGoal::Fastest, DurationGoal::AtLeast),
+                    approach_speed_mps: *approach_speed_mps,
                 };
-                let shapes: [&dyn Fn(f64) -> Vector3<f64>; 2] = [&sine, &bezier];
+                let shapes = [
+                    swing(&start, &end, s.swing_height_m, APPROACH_DISTANCE_M),
+                    reach(&start, &end, APPROACH_DISTANCE_M),
+                ];
                 let mut last = None;
                 for shape in shapes {
-                    let path = |u: f64| {
-                        Isometry3::from_parts(
-                            Translation3::from(shape(u)),
-                            // Turned to the landing orientation by 80 % of the swing, so the
-                            // last part approaches with the patch parallel to the surface.
-                            start.rotation.slerp(&end.rotation, (u / 0.8).min(1.0)),
-                        )
-                    };
+                    let path = shape.map_err(|e| Blocked {
+                        check: "timing",
+                        detail: format!("{name}: {e}"),
+                    })?;
                     let trajectory =
-                        time_path(name, &path, s.swing_limits, *duration_s, s.sample_period_s)
-                            .map_err(|e| Blocked {
-                                check: "timing",
-                                detail: e.0,
-                            })?;
+                        timed(name, &path, &s.swing_limits, &options, s.sample_period_s)?;
                     let duration = trajectory.waypoints.last().map_or(1.0, |w| w.time_s);
                     let mut contacts = node.contacts.clone();
                     contacts.iter_mut().for_each(Self::held);
@@ -380,22 +409,18 @@ impl MoveRunner<'_, '_> {
                 };
                 let start = c.pose_world_patch;
                 let end = NodeContact::canonical_pose(target);
-                let path = move |u: f64| {
-                    Isometry3::from_parts(
-                        Translation3::from(
-                            start.translation.vector.lerp(&end.translation.vector, u),
-                        ),
-                        start.rotation.slerp(&end.rotation, u),
-                    )
-                };
+                let line = LinePath::new(&start, &end).map_err(|e| Blocked {
+                    check: "timing",
+                    detail: format!("{}: {e}", c.name),
+                })?;
                 self.slide_sequence(
                     &mut child,
                     &[(
                         c.name.clone(),
                         limb.clone(),
                         *normal_force_n,
-                        Box::new(path),
-                        *duration_s,
+                        SlideShape::Line(line),
+                        duration_s.map_or(DurationGoal::Fastest, DurationGoal::AtLeast),
                     )],
                     step_name,
                     &mut checks,
@@ -415,20 +440,22 @@ impl MoveRunner<'_, '_> {
                         task.displacement_local_m[1],
                         0.0,
                     );
-                let path = move |u: f64| {
-                    Isometry3::from_parts(
-                        Translation3::from(start.translation.vector + d * u),
-                        start.rotation,
-                    )
-                };
+                let end = Isometry3::from_parts(
+                    Translation3::from(start.translation.vector + d),
+                    start.rotation,
+                );
+                let line = LinePath::new(&start, &end).map_err(|e| Blocked {
+                    check: "timing",
+                    detail: format!("{}: {e}", c.name),
+                })?;
                 self.slide_sequence(
                     &mut child,
                     &[(
                         c.name.clone(),
                         task.limb.clone(),
                         task.normal_force_n,
-                        Box::new(path),
-                        Some(task.duration_s),
+                        SlideShape::Line(line),
+                        DurationGoal::Exactly(task.duration_s),
                     )],
                     step_name,
                     &mut checks,
@@ -439,7 +466,7 @@ impl MoveRunner<'_, '_> {
                 // 8 (from the patch's −x) for which every check passes.
                 let mut last = None;
                 for direction in 0..CIRCLE_DIRECTIONS {
-                    let mut paths: Vec<SlidePath<'_>> = Vec::new();
+                    let mut paths: Vec<SlidePath> = Vec::new();
                     let mut fits = true;
                     for w in wipes {
                         let Some(c) = node.contact(&w.limb).cloned() else {
@@ -464,8 +491,8 @@ impl MoveRunner<'_, '_> {
                             c.name.clone(),
                             w.limb.clone(),
                             w.normal_force_n,
-                            path,
-                            Some(w.period_s * w.turns as f64),
+                            SlideShape::Circle(path),
+                            DurationGoal::Exactly(w.period_s * w.turns as f64),
                         ));
                     }
                     if !fits {
@@ -518,7 +545,7 @@ impl MoveRunner<'_, '_> {
     fn slide_sequence(
         &mut self,
         node: &mut Node,
-        paths: &[SlidePath<'_>],
+        paths: &[SlidePath],
         step_name: &str,
         checks: &mut usize,
     ) -> Result<(), Blocked> {
@@ -535,47 +562,42 @@ impl MoveRunner<'_, '_> {
         let spec = self.switch_spec(node, format!("{step_name}_{tag}_to_sliding"), &limbs, true);
         self.push(node, spec, checks)?;
         let mut trajectories = Vec::new();
-        let mut ends = Vec::new();
-        for (name, _, _, path, min_duration) in paths {
-            let t = time_path(
+        for (name, _, _, shape, goal) in paths {
+            trajectories.push(timed_slide(
                 name,
-                path.as_ref(),
-                s.slide_limits,
-                *min_duration,
+                shape,
+                &s.slide_limits,
+                *goal,
                 s.sample_period_s,
-            )
-            .map_err(|e| Blocked {
-                check: "timing",
-                detail: e.0,
-            })?;
-            ends.push((name.clone(), path(1.0)));
-            trajectories.push(t);
+            )?);
         }
-        // Together: every trajectory lasts the longest one's duration (the shorter ones re-timed to it).
-        let duration = trajectories
-            .iter()
-            .map(|t| t.waypoints.last().map_or(0.0, |w| w.time_s))
-            .fold(0.0, f64::max);
-        for (k, (name, _, _, path, _)) in paths.iter().enumerate() {
-            let d = trajectories[k].waypoints.last().map_or(0.0, |w| w.time_s);
-            if d < duration - 1e-9 {
-                trajectories[k] = time_path(
+        // Together: every trajectory lasts the longest one's duration (the shorter ones re-timed
+        // to it).
+        let end_time = |t: &crate::plan::Trajectory| t.waypoints.last().map_or(0.0, |w| w.time_s);
+        let duration = trajectories.iter().map(end_time).fold(0.0, f64::max);
+        for (k, (name, _, _, shape, _)) in paths.iter().enumerate() {
+            if end_time(&trajectories[k]) < duration - 1e-9 {
+                trajectories[k] = timed_slide(
                     name,
-                    path.as_ref(),
-                    s.slide_limits,
-                    Some(duration),
+                    shape,
+                    &s.slide_limits,
+                    DurationGoal::Exactly(duration),
                     s.sample_period_s,
-                )
-                .map_err(|e| Blocked {
-                    check: "timing",
-                    detail: e.0,
-                })?;
+                )?;
             }
         }
-        let duration = trajectories
+        let duration = trajectories.iter().map(end_time).fold(0.0, f64::max);
+        let ends: Vec<(String, Isometry3<f64>)> = trajectories
             .iter()
-            .map(|t| t.waypoints.last().map_or(0.0, |w| w.time_s))
-            .fold(0.0, f64::max);
+            .filter_map(|t| {
+                t.waypoints.last().map(|w| {
+                    (
+                        t.contact.clone(),
+                        crate::plan::pose_from_file(w.position_world_m, w.rpy_world_rad),
+                    )
+                })
+            })
+            .collect();
         // Every sample of a sliding contact must stay on its surface.
         for t in &trajectories {
             let Some(c) = node.contacts.iter().find(|c| c.name == t.contact) else {
@@ -622,43 +644,45 @@ impl MoveRunner<'_, '_> {
 /// The circle a wipe follows from the contact's placement: starting there, in the contact's
 /// plane, its centre in direction number `direction` of [`CIRCLE_DIRECTIONS`] (from −x of the
 /// patch), if every point keeps the patch on the surface.
-fn circle_on<'p>(
+fn circle_on(
     surface: &Surface,
     c: &NodeContact,
     w: &WipeCircleFile,
     direction: usize,
-) -> Option<Box<dyn Fn(f64) -> Isometry3<f64> + 'p>> {
+) -> Option<CirclePath> {
     let start = c.pose_world_patch;
-    let sign = match w.direction {
-        Rotation::CounterClockwise => 1.0,
-        Rotation::Clockwise => -1.0,
+    let rotation = match w.direction {
+        Rotation::CounterClockwise => crate::timing::Rotation::CounterClockwise,
+        Rotation::Clockwise => crate::timing::Rotation::Clockwise,
     };
+    let sign = rotation.sign();
     let turns = w.turns as f64;
     let r = w.radius_m;
-    {
-        let k = direction;
-        let phi = PI + TAU * k as f64 / CIRCLE_DIRECTIONS as f64;
-        // Centre at r·(cos φ, sin φ) in the patch plane; the start at angle φ + π from it.
-        let centre = Point2::new(r * phi.cos(), r * phi.sin());
-        let a0 = phi + PI;
-        let at = move |u: f64| {
-            let a = a0 + sign * TAU * turns * u;
-            let local = centre.coords + Vector2::new(r * a.cos(), r * a.sin());
-            Isometry3::from_parts(
-                Translation3::from(start * nalgebra::Point3::new(local.x, local.y, 0.0)),
-                start.rotation,
-            )
-        };
-        let fits = (0..=64).all(|i| {
-            surface
-                .check_patch(&at(i as f64 / 64.0), c.half_extents_m)
-                .is_ok()
-        });
-        if fits {
-            return Some(Box::new(at));
-        }
+    let phi = PI + TAU * direction as f64 / CIRCLE_DIRECTIONS as f64;
+    // Centre at r·(cos φ, sin φ) in the patch plane; the start at angle φ + π from it.
+    let centre = Point2::new(r * phi.cos(), r * phi.sin());
+    let a0 = phi + PI;
+    let at = |u: f64| {
+        let a = a0 + sign * TAU * turns * u;
+        let local = centre.coords + Vector2::new(r * a.cos(), r * a.sin());
+        Isometry3::from_parts(
+            Translation3::from(start * nalgebra::Point3::new(local.x, local.y, 0.0)),
+            start.rotation,
+        )
+    };
+    let fits = (0..=64).all(|i| {
+        surface
+            .check_patch(&at(i as f64 / 64.0), c.half_extents_m)
+            .is_ok()
+    });
+    if !fits {
+        return None;
     }
-    None
+    let centre_world = Isometry3::from_parts(
+        Translation3::from(start * nalgebra::Point3::new(centre.x, centre.y, 0.0)),
+        start.rotation,
+    );
+    CirclePath::new(&centre_world, r, a0, turns, rotation).ok()
 }
 
 /// Candidate placements of a patch with `half_extents` on `surface`, near `desired` (world):

@@ -5,8 +5,13 @@ use nalgebra::{DVector, Isometry3, Vector2};
 
 use crate::contact::{Contact, ContactMode, NormalForceBounds, SlidingMotion};
 use crate::plan::{pose_from_file, NormalForceTarget, PlanContact, PlanContactMode, PlanState};
-use crate::search::timing::rpy_of;
 use crate::stance::{ContactFile, ModeFile, NormalForceFile};
+
+/// Rpy of a pose, `[roll, pitch, yaw]` with `R = Rz·Ry·Rx` (the plan files' convention).
+pub fn rpy_of(pose: &Isometry3<f64>) -> [f64; 3] {
+    let (r, p, y) = pose.rotation.euler_angles();
+    [r, p, y]
+}
 
 /// A contact of a stance-graph node.
 #[derive(Clone, Debug, PartialEq)]
