@@ -739,3 +739,93 @@ pub fn candidates_on(
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{SurfaceFile, SurfaceShapeFile};
+
+    fn wall() -> Surface {
+        SurfaceFile {
+            name: "wall".into(),
+            position_world_m: [0.45, 0.35, 1.0],
+            rpy_world_rad: [0.0, -std::f64::consts::FRAC_PI_2, 0.0],
+            shape: SurfaceShapeFile::Rectangle {
+                half_extents_m: [0.3, 0.2],
+            },
+            friction: 0.5,
+            limbs: vec!["left_hand".into()],
+        }
+        .to_surface()
+        .unwrap()
+    }
+
+    fn contact_at(pose: Isometry3<f64>) -> NodeContact {
+        NodeContact {
+            name: "LeftHandBlock".into(),
+            limb: "left_hand".into(),
+            surface: 0,
+            pose_world_patch: pose,
+            half_extents_m: [0.0375, 0.0375],
+            friction: 0.5,
+            bounds_n: None,
+            sliding: false,
+            regulated: None,
+            force_local_n: [0.0; 3],
+            auxiliary: false,
+        }
+    }
+
+    #[test]
+    fn candidates_lie_on_the_surface_even_when_the_desired_point_is_off_it() {
+        let s = wall();
+        // 1 m above the wall's top edge and 0.2 m in front of it.
+        let desired = Vector3::new(0.25, 0.35, 2.3);
+        let c = candidates_on(&s, &desired, 0.0, [0.1, 0.05], 0.15, 3);
+        assert_eq!(c.len(), 3);
+        for pose in &c {
+            assert!(s.check_patch(pose, [0.1, 0.05]).is_ok());
+        }
+        // Deterministic: the same call gives the same candidates.
+        assert_eq!(c, candidates_on(&s, &desired, 0.0, [0.1, 0.05], 0.15, 3));
+    }
+
+    #[test]
+    fn a_wiping_circle_starts_at_the_contact_and_stays_on_the_surface() {
+        let s = wall();
+        let start = s.pose_world_surface * Isometry3::translation(0.1, 0.0, 0.0);
+        let c = contact_at(start);
+        let w = WipeCircleFile {
+            limb: "left_hand".into(),
+            surface: "wall".into(),
+            radius_m: 0.08,
+            normal_force_n: 15.0,
+            period_s: 12.0,
+            turns: 1,
+            direction: Rotation::CounterClockwise,
+        };
+        let circle = circle_on(&s, &c, &w, 0).expect("fits");
+        assert!((circle.length_m() - TAU * 0.08).abs() < 1e-9);
+        let p0 = circle.pose_at(0.0);
+        assert!((p0.translation.vector - start.translation.vector).norm() < 1e-9);
+        let n = 200;
+        for k in 0..=n {
+            let pose = circle.pose_at(circle.length_m() * k as f64 / n as f64);
+            assert!(s.check_patch(&pose, c.half_extents_m).is_ok(), "k = {k}");
+            // Every point is 8 cm from the centre, in the wall's plane.
+            let local = s.pose_world_surface.inverse() * pose;
+            assert!(local.translation.vector.z.abs() < 1e-9);
+        }
+        // Counter-clockwise seen from the normal: the first move turns left of the radius.
+        let a = s.pose_world_surface.inverse() * circle.pose_at(0.0);
+        let b = s.pose_world_surface.inverse() * circle.pose_at(0.01);
+        let centre = Vector2::new(0.1 - 0.08, 0.0);
+        let ra = a.translation.vector.xy() - centre;
+        let rb = b.translation.vector.xy() - centre;
+        assert!(ra.perp(&rb) > 0.0, "{ra} → {rb}");
+        // Near the edge the circle does not fit in the first direction but in another.
+        let edge = contact_at(s.pose_world_surface * Isometry3::translation(-0.2, 0.0, 0.0));
+        assert!(circle_on(&s, &edge, &w, 0).is_none());
+        assert!((0..CIRCLE_DIRECTIONS).any(|d| circle_on(&s, &edge, &w, d).is_some()));
+    }
+}

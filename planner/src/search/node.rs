@@ -150,3 +150,24 @@ impl Node {
         format!("{}|{}|{}", self.step, self.done, parts.join(";"))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rpy_of_inverts_the_plan_files_convention() {
+        let rpy = [0.3, -0.873, -0.4];
+        let pose = pose_from_file([0.1, 0.2, 0.3], rpy);
+        let back = rpy_of(&pose);
+        for (a, b) in rpy.iter().zip(back) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        assert!(
+            (NodeContact::canonical_pose(&pose)
+                .rotation
+                .angle_to(&pose.rotation))
+                < 1e-12
+        );
+    }
+}
