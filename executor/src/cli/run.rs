@@ -14,14 +14,18 @@ use executor::sim::{SimEnvironment, SimOptions, SimRobot};
 use executor::udp::{LinkModel, UdpRobot, UdpRobotOptions};
 use planner::plan::{load_plan_file, LoadedPlan};
 use planner::robot::{description_file, load_robot, LoadOptions};
+use planner::scenario::load_scenario_file;
+use planner::search::{plan_scenario, PlanOutcome, SearchSettings};
 
 use super::{interrupt_flag, CliError, Outcome};
 
 /// Arguments of `executor run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// The plan to execute (`multicontact.plan/1`, schema in plans/plan.schema.json).
-    #[arg(value_name = "PLAN")]
+    /// The plan to execute (`multicontact.plan/1`, schema in plans/plan.schema.json), or a
+    /// scenario (`*.scenario.json`): it is planned first (as `planner plan` does) and its plan
+    /// written beside the log.
+    #[arg(value_name = "PLAN|SCENARIO")]
     pub plan: PathBuf,
     /// Where to run: `sim` (rapier, the default) or `udp://HOST[:PORT]` (HRP-4's mc_udp link;
     /// `udp://HOST` uses the robot's split ports 4444/4445).
@@ -57,7 +61,20 @@ pub struct RunArgs {
 
 /// Runs `executor run`.
 pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
-    let plan = load_plan_file(&args.plan)?;
+    let default_log = |name: &str| {
+        Path::new("target")
+            .join("runs")
+            .join(format!("{name}.mcap"))
+    };
+    let plan_path = if is_scenario(&args.plan) {
+        match plan_scenario_file(&args.plan, args.log.as_deref(), &default_log)? {
+            Some(path) => path,
+            None => return Ok(Outcome::PlanFailed),
+        }
+    } else {
+        args.plan.clone()
+    };
+    let plan = load_plan_file(&plan_path)?;
     let robot_dir = match (&args.robot_model, &plan.plan.robot) {
         (Some(dir), _) => dir.clone(),
         (None, Some(dir)) => PathBuf::from(dir),
@@ -76,11 +93,10 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
             args.max_duration_s
         )));
     }
-    let log_path = args.log.clone().unwrap_or_else(|| {
-        Path::new("target")
-            .join("runs")
-            .join(format!("{}.mcap", plan.plan.name))
-    });
+    let log_path = args
+        .log
+        .clone()
+        .unwrap_or_else(|| default_log(&plan.plan.name));
     if let Some(parent) = log_path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .map_err(|e| CliError::Other(format!("{}: {e}", parent.display())))?;
@@ -200,6 +216,58 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
         CycleStatus::Completed if report.outcome.is_completed() => Outcome::Ok,
         _ => Outcome::PlanFailed,
     })
+}
+
+/// Whether `path` names a scenario file rather than a plan.
+fn is_scenario(path: &Path) -> bool {
+    path.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.ends_with(".scenario.json"))
+}
+
+/// Plans the scenario at `path` with the planner's search and writes the plan beside the log
+/// (`<log stem>.plan.json`); `None` when the scenario has no plan (said on stdout, as
+/// `planner plan` says it).
+fn plan_scenario_file(
+    path: &Path,
+    log: Option<&Path>,
+    default_log: &dyn Fn(&str) -> PathBuf,
+) -> Result<Option<PathBuf>, CliError> {
+    let scenario = load_scenario_file(path)?;
+    let robot = load_robot(
+        &description_file(&scenario.robot_dir)?,
+        &LoadOptions::default(),
+    )
+    .map_err(|e| CliError::Other(format!("{}: {e}", scenario.robot_dir.display())))?;
+    let settings = SearchSettings::with_file(scenario.file.planning.as_ref());
+    let (outcome, stats) = plan_scenario(&scenario, path, &robot, &settings, 10)?;
+    eprintln!(
+        "executor: planned `{}`: {} stances expanded, {} balance checks in {:.2} s",
+        scenario.file.name, stats.nodes_expanded, stats.stance_checks, stats.elapsed_s
+    );
+    let plan = match outcome {
+        PlanOutcome::Planned(plan) => plan,
+        PlanOutcome::NoPlan(n) => {
+            println!("NO PLAN for `{}`: {}", scenario.file.name, n.reason);
+            return Ok(None);
+        }
+    };
+    let log = log.map_or_else(|| default_log(&plan.name), Path::to_path_buf);
+    let plan_path = log.with_extension("plan.json");
+    if let Some(parent) = plan_path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .map_err(|e| CliError::Other(format!("{}: {e}", parent.display())))?;
+    }
+    let text = serde_json::to_string_pretty(&*plan)
+        .map_err(|e| CliError::Other(format!("{}: {e}", plan_path.display())))?;
+    std::fs::write(&plan_path, text + "\n")
+        .map_err(|e| CliError::Other(format!("{}: {e}", plan_path.display())))?;
+    println!(
+        "plan: {} states, written to {}",
+        plan.states.len(),
+        plan_path.display()
+    );
+    Ok(Some(plan_path))
 }
 
 fn logger<'p>(
