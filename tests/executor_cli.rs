@@ -183,19 +183,41 @@ fn bad_logs_exit_2_naming_the_file_and_the_problem() {
 }
 
 #[test]
-fn run_checks_the_plan_then_says_it_is_not_wired_yet() {
-    let o = executor(&[
-        "run",
-        "planner/src/plan/testdata/example.plan.json",
-        "--log",
-        "target/x.mcap",
-    ]);
+fn run_refuses_bad_options_naming_them() {
+    let plan = "planner/src/plan/testdata/example.plan.json";
+    for (args, needle) in [
+        (
+            vec!["--robot", "tcp://robot:1"],
+            "--robot tcp://robot:1: expected",
+        ),
+        (
+            vec!["--friction", "board"],
+            "--friction board: expected SURFACE=MU",
+        ),
+        (
+            vec!["--friction", "board=-0.2"],
+            "--friction board=-0.2: μ must be finite and ≥ 0",
+        ),
+        (
+            vec!["--friction", "board=nan"],
+            "--friction board=nan: μ must be finite",
+        ),
+        (
+            vec!["--max-duration-s", "0"],
+            "--max-duration-s 0: must be finite and > 0",
+        ),
+        (vec!["--dry-run"], "--dry-run: only with --robot udp://"),
+        (vec!["--robot-model", "environments"], "environments"),
+    ] {
+        let mut all = vec!["run", plan];
+        all.extend(args.iter().copied());
+        let o = executor(&all);
+        assert_eq!(o.status.code(), Some(2), "{all:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{all:?}: {}", stderr(&o));
+    }
+    let o = executor(&["run", "no/such.plan.json"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("executor run is not wired yet"),
-        "{}",
-        stderr(&o)
-    );
+    assert!(stderr(&o).contains("no/such.plan.json"), "{}", stderr(&o));
 
     let dir = scratch_dir("executor_cli", "run-bad-plan");
     let plan = dir.join("bad.plan.json");

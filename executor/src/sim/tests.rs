@@ -730,9 +730,9 @@ fn a_sliding_multibody_link_feels_the_surface_friction() {
 #[test]
 fn the_robot_stands_on_the_paper_scenario_floor_surface() {
     // The floor surface lies on the floor block's top face: the feet must touch the surface
-    // alone (μ 0.5), never the block, and carry the weight. The robot stands 0.35 m behind the
-    // scenario's start: there the left foot's outer edge (y up to 0.155 m) overlaps the slope
-    // block (its lower edge reaches y = 0.104 m at z = 0.066 m), which the simulator reports.
+    // alone (μ 0.5), never the block nor the slope beside the left foot, and carry the weight.
+    // (An earlier slope block overlapped the left foot's outer edge at the start; this test
+    // caught it.)
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../environments/scenarios/paper-experiment.scenario.json");
     let scenario = match planner::scenario::load_scenario_file(&path) {
@@ -740,22 +740,8 @@ fn the_robot_stands_on_the_paper_scenario_floor_surface() {
         Err(e) => panic!("{e}"),
     };
     let robot = hrp4();
-    let mut q0 = half_sitting_on_floor(&robot);
+    let q0 = half_sitting_on_floor(&robot);
     let env = SimEnvironment::from_scenario(&scenario);
-    {
-        let mut at_start = SimRobot::new(&robot, &env, &q0, SimOptions::default()).expect("robot");
-        let targets = JointTargets {
-            positions_rad: robot.model.actuated_joints().map(|j| q0[j.idx_q]).collect(),
-        };
-        at_start.write_targets(&targets).expect("step");
-        let left = at_start.ground_truth().contact("LeftFoot").expect("foot");
-        assert!(
-            left.touching.iter().any(|t| t == "slope"),
-            "{:?}",
-            left.touching
-        );
-    }
-    q0[0] -= 0.35;
     let mut sim = SimRobot::new(&robot, &env, &q0, SimOptions::default()).expect("robot");
     let targets = JointTargets {
         positions_rad: robot.model.actuated_joints().map(|j| q0[j.idx_q]).collect(),
