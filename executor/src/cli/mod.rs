@@ -3,6 +3,7 @@
 mod output;
 mod plot;
 mod run;
+mod serve_sim;
 mod summary;
 
 use std::path::PathBuf;
@@ -37,6 +38,12 @@ enum Command {
     ///
     /// Exit 0: plots written; 2: bad input (unreadable log, directory not writable).
     Plot(PlotArgs),
+    /// Serve the rapier simulation of a plan's environment over the HRP-4 link (mc_udp) on
+    /// 127.0.0.1, the robot standing at the plan's first posture: the robot's side, for
+    /// `executor run PLAN --robot udp://127.0.0.1:P`. Runs until Ctrl-C or `--max-cycles`.
+    ///
+    /// Exit 0: served until stopped; 1: the simulation or a socket failed; 2: bad input.
+    ServeSim(serve_sim::ServeSimArgs),
 }
 
 #[derive(Debug, Args)]
@@ -107,5 +114,6 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
         Command::Run(args) => run_command(&args),
         Command::Summary(args) => summary::run(&args),
         Command::Plot(args) => plot::run(&args),
+        Command::ServeSim(args) => serve_sim::run(&args),
     }
 }

@@ -58,16 +58,7 @@ pub struct RunArgs {
 /// Runs `executor run`.
 pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
     let plan = load_plan_file(&args.plan)?;
-    let robot_dir = match (&args.robot_model, &plan.plan.robot) {
-        (Some(dir), _) => dir.clone(),
-        (None, Some(dir)) => PathBuf::from(dir),
-        (None, None) => {
-            return Err(CliError::Other(format!(
-                "{}: robot: the plan names no robot directory; pass --robot-model DIR",
-                args.plan.display()
-            )))
-        }
-    };
+    let robot_dir = robot_directory(&args.plan, args.robot_model.as_ref(), &plan)?;
     let robot = load_robot(&description_file(&robot_dir)?, &LoadOptions::default())
         .map_err(|e| CliError::Other(format!("{}: {e}", robot_dir.display())))?;
     if !(args.max_duration_s.is_finite() && args.max_duration_s > 0.0) {
@@ -202,6 +193,22 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
     })
 }
 
+/// The robot directory: `--robot-model`, else the plan's `robot`.
+pub(super) fn robot_directory(
+    plan_path: &Path,
+    robot_model: Option<&PathBuf>,
+    plan: &LoadedPlan,
+) -> Result<PathBuf, CliError> {
+    match (robot_model, &plan.plan.robot) {
+        (Some(dir), _) => Ok(dir.clone()),
+        (None, Some(dir)) => Ok(PathBuf::from(dir)),
+        (None, None) => Err(CliError::Other(format!(
+            "{}: robot: the plan names no robot directory; pass --robot-model DIR",
+            plan_path.display()
+        ))),
+    }
+}
+
 fn logger<'p>(
     path: &Path,
     plan: &'p LoadedPlan,
@@ -246,7 +253,7 @@ fn finish(
 }
 
 /// `SURFACE=MU` with μ finite and ≥ 0.
-fn parse_friction(spec: &str) -> Result<(String, f64), CliError> {
+pub(super) fn parse_friction(spec: &str) -> Result<(String, f64), CliError> {
     let bad = |problem: &str| CliError::Other(format!("--friction {spec}: {problem}"));
     let (surface, mu) = spec
         .split_once('=')
