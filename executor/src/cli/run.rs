@@ -27,8 +27,8 @@ pub struct RunArgs {
     /// `udp://HOST` uses the robot's split ports 4444/4445).
     #[arg(long, value_name = "sim|udp://HOST:PORT", default_value = "sim")]
     pub robot: String,
-    /// With `--robot udp://…`: run the whole controller on the live sensors but send the
-    /// measured joint angles back (the robot holds).
+    /// With `--robot udp://…`: run the whole controller on the live sensors but send back the
+    /// joint angles measured when the link came up (the robot holds where it was).
     #[arg(long)]
     pub dry_run: bool,
     /// Robot directory holding one `*.robot.json` (default: the plan's `robot`).

@@ -14,7 +14,8 @@
 //!   by itself while it gets no control datagram, so the caller only has to stop;
 //! - joint targets are clamped to the position limits and to velocity × period from the previous
 //!   target ([`TargetLimiter`]); the joints the controller ignores are held at half-sitting
-//!   ([`JointMap`]); with `dry_run` the measured encoders are sent back instead (the robot holds).
+//!   ([`JointMap`]); with `dry_run` the encoders measured at the handshake are sent back instead (the robot holds
+//!   where it was).
 //!
 //! One socket, bound to an ephemeral port: the hello and init go to the robot's sensors port, control
 //! datagrams to its control port (the same one for the single-socket variant).
@@ -55,8 +56,9 @@ pub struct UdpRobotOptions {
     pub handshake_attempts: u32,
     /// Longer datagrams from the robot are dropped as oversized.
     pub max_datagram_bytes: usize,
-    /// Send the measured encoders back instead of the targets: the whole controller runs on the live
-    /// sensors, the robot holds.
+    /// Send the encoders measured at the handshake back instead of the targets: the whole controller
+    /// runs on the live sensors, the robot holds where it was (this cycle's encoders would give the
+    /// joints no stiffness).
     pub dry_run: bool,
 }
 
@@ -166,6 +168,8 @@ pub struct UdpRobot {
     stats: LinkStats,
     /// The controlled joints' encoders in the robot's answer to the hello.
     start_posture_rad: Vec<f64>,
+    /// Every wire joint's encoder in the robot's answer to the hello: what a dry run sends back.
+    hold_wire_rad: Vec<f64>,
     /// The id of the robot's answer to the hello.
     hello_answer_id: u64,
     sensors: Sensors,
@@ -222,6 +226,7 @@ impl UdpRobot {
             joints,
             stats: LinkStats::default(),
             start_posture_rad: Vec::new(),
+            hold_wire_rad: Vec::new(),
             hello_answer_id: 0,
             sensors: empty_sensors(),
             targets_rad: Vec::new(),
@@ -272,6 +277,7 @@ impl UdpRobot {
                 }
                 self.joints
                     .gather(&message.encoders, &mut self.start_posture_rad);
+                self.hold_wire_rad.clone_from(&message.encoders);
                 self.hello_answer_id = message.id;
                 self.link.accept();
                 self.limiter.restart(&self.start_posture_rad);
@@ -628,16 +634,15 @@ impl Robot for UdpRobot {
             ));
         };
         if self.options.dry_run {
-            // Hold: the measured encoders, every wire joint.
-            let measured = self
-                .link
-                .sensors()
-                .robot(&self.options.robot_name)
-                .map(|m| m.encoders.as_slice())
-                .unwrap_or_default();
+            // Hold: the encoders measured at the handshake, every wire joint. Not this cycle's
+            // encoders: a target that follows the measurement has no stiffness, and the robot
+            // sinks under gravity (in the simulator it fell within a second).
             control.message.joint_positions.clear();
-            control.message.joint_positions.extend_from_slice(measured);
-            self.limiter.restart(&self.sensors.joint_positions_rad);
+            control
+                .message
+                .joint_positions
+                .extend_from_slice(&self.hold_wire_rad);
+            self.limiter.restart(&self.start_posture_rad);
         } else {
             self.targets_rad.clone_from(&targets.positions_rad);
             self.limiter.limit(&mut self.targets_rad);
