@@ -1,0 +1,402 @@
+//! End-to-end tests of the HRP-4 link on loopback: `executor serve-sim` (the rapier simulation
+//! behind the mc_udp protocol, as the robot's side) in one process, `executor run --robot
+//! udp://127.0.0.1:P` (the controller) in another, compared with the in-process simulator run
+//! of the same plan.
+//!
+//! The UDP run is not bit-identical to the in-process one, for three reasons: (1) the slow move
+//! to the start posture sends one control cycle before the plan starts, so the UDP run is one
+//! period (5 ms) late; (2) the server runs in real time and, when the controller's answer misses
+//! its 5 ms window on a loaded machine, holds the previous targets for that cycle, which the
+//! in-process run never does; (3) the IMU orientation goes through roll–pitch–yaw on the wire
+//! (rounding at 1e-16). The comparisons therefore use stated tolerances, not equality.
+//!
+//! The tests run one at a time (a lock): each starts two processes with a real-time server, and
+//! two such pairs on 2 cores would make the server miss controls.
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+use std::process::{Child, ChildStdout, Command, Output, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use executor::log::summary::{PlanOutcome, StateResult};
+use executor::log::{read_log, summarize, Summary};
+use scenario_tests::{binary, scratch_dir, stderr, stdout, workspace_root};
+
+const PLAN: &str = "planner/src/plan/testdata/example.plan.json";
+const ROBOT: &str = "environments/robots/hrp4";
+/// Robot time of each run: the 1 s `stand` state, then 3.5 s into `right_hand_to_board` (the
+/// right arm swings towards the board, touches it and its normal force is regulated from ~4 s).
+const RUN_S: &str = "4.5";
+const PERIOD_S: f64 = 0.005;
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn executor(args: &[&str]) -> Output {
+    Command::new(binary("executor"))
+        .current_dir(workspace_root())
+        .args(args)
+        .output()
+        .expect("run executor")
+}
+
+/// A running `executor serve-sim` and the address it printed.
+struct Server {
+    child: Child,
+    stdout: BufReader<ChildStdout>,
+    address: String,
+}
+
+impl Server {
+    /// Starts `executor serve-sim PLAN --port 0 …` and reads the address from its first line.
+    fn start(extra: &[&str]) -> Self {
+        let mut child = Command::new(binary("executor"))
+            .current_dir(workspace_root())
+            .args(["serve-sim", PLAN, "--robot-model", ROBOT, "--port", "0"])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start executor serve-sim");
+        let mut stdout = BufReader::new(child.stdout.take().expect("piped stdout"));
+        let mut first = String::new();
+        let n = stdout
+            .read_line(&mut first)
+            .expect("read serve-sim's output");
+        if n == 0 {
+            let mut err = String::new();
+            if let Some(mut e) = child.stderr.take() {
+                let _ = e.read_to_string(&mut err);
+            }
+            panic!("serve-sim exited before serving: {:?}\n{err}", child.wait());
+        }
+        let address = first
+            .split_whitespace()
+            .find(|w| w.starts_with("udp://"))
+            .unwrap_or_else(|| panic!("no udp:// address in {first:?}"))
+            .to_owned();
+        Server {
+            child,
+            stdout,
+            address,
+        }
+    }
+
+    /// Waits (at most `timeout`) for the server to exit by itself (`--max-cycles`); its exit code
+    /// and the rest of its standard output.
+    fn wait_exit(mut self, timeout: Duration) -> (Option<i32>, String) {
+        let start = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().expect("poll serve-sim") {
+                let mut rest = String::new();
+                self.stdout
+                    .read_to_string(&mut rest)
+                    .expect("serve-sim output");
+                return (status.code(), rest);
+            }
+            if start.elapsed() > timeout {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                panic!("serve-sim did not stop within {timeout:?}");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    /// Kills the server (SIGKILL: no goodbye on the link, like a robot losing power or its network).
+    fn kill(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        // A failed assertion must not leave a server running; harmless after `kill`/`wait_exit`.
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn run_udp(address: &str, log: &Path, extra: &[&str]) -> Output {
+    let log = log.to_str().expect("UTF-8 path");
+    let mut args = vec![
+        "run",
+        PLAN,
+        "--robot-model",
+        ROBOT,
+        "--robot",
+        address,
+        "--log",
+        log,
+        "--max-duration-s",
+        RUN_S,
+    ];
+    args.extend_from_slice(extra);
+    executor(&args)
+}
+
+fn summary_of(log: &Path) -> Summary {
+    let file = read_log(log).unwrap_or_else(|e| panic!("{}: {e}", log.display()));
+    summarize(&file)
+}
+
+fn close(a: f64, b: f64, relative: f64, absolute: f64) -> bool {
+    (a - b).abs() <= absolute + relative * a.abs().max(b.abs())
+}
+
+#[test]
+fn a_plan_over_udp_matches_the_in_process_simulator() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = scratch_dir("executor_udp", "compare");
+    let sim_log = dir.join("sim.mcap");
+    let udp_log = dir.join("udp.mcap");
+
+    let o = executor(&[
+        "run",
+        PLAN,
+        "--robot-model",
+        ROBOT,
+        "--log",
+        sim_log.to_str().expect("UTF-8 path"),
+        "--max-duration-s",
+        RUN_S,
+    ]);
+    // Unfinished after 4.5 s of an 8-state plan: exit 1, but a complete log.
+    assert_eq!(o.status.code(), Some(1), "{}{}", stdout(&o), stderr(&o));
+
+    let server = Server::start(&[]);
+    let o = run_udp(&server.address, &udp_log, &[]);
+    server.kill();
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("moved to the plan's first posture"),
+        "{}",
+        stderr(&o)
+    );
+
+    let sim = summary_of(&sim_log);
+    let udp = summary_of(&udp_log);
+    // Same states completed, same outcome.
+    let results = |s: &Summary| -> Vec<(String, StateResult)> {
+        s.states
+            .iter()
+            .map(|st| (st.name.clone(), st.result.clone()))
+            .collect()
+    };
+    assert_eq!(results(&udp), results(&sim), "{out}");
+    assert_eq!(
+        results(&sim),
+        [
+            ("stand".to_string(), StateResult::Done),
+            ("right_hand_to_board".to_string(), StateResult::Unfinished)
+        ],
+        "the 4.5 s window ends in the second state"
+    );
+    assert_eq!(udp.outcome, sim.outcome);
+    assert!(matches!(
+        sim.outcome,
+        PlanOutcome::Unfinished {
+            completed_states: 1,
+            plan_states: 8
+        }
+    ));
+    // State transitions within 3 periods (the UDP run starts one period late, see above).
+    for (u, s) in udp.states.iter().zip(&sim.states) {
+        assert!(
+            (u.start_s - s.start_s).abs() <= 3.0 * PERIOD_S + 1e-9,
+            "{}: starts at {} s over UDP, {} s in process",
+            s.name,
+            u.start_s,
+            s.start_s
+        );
+    }
+    // The in-process run has ground truth, the UDP run (the robot's view) has none.
+    assert_eq!(sim.fall.fell, Some(false));
+    assert_eq!(udp.fall.fell, None);
+
+    // Similar tracking: within 10 % (and a small absolute floor), the same cycles counted ±3.
+    assert_eq!(udp.normal_force.len(), sim.normal_force.len());
+    assert!(!sim.normal_force.is_empty());
+    for (u, s) in udp.normal_force.iter().zip(&sim.normal_force) {
+        assert_eq!((&u.state, &u.contact), (&s.state, &s.contact));
+        assert!(
+            close(u.rms_error_n, s.rms_error_n, 0.10, 1.0),
+            "{} {}: force RMS {} N over UDP, {} N in process",
+            s.state,
+            s.contact,
+            u.rms_error_n,
+            s.rms_error_n
+        );
+        assert!(u.samples.abs_diff(s.samples) <= 3, "{u:?} {s:?}");
+    }
+    assert_eq!(udp.trajectory.len(), sim.trajectory.len());
+    assert!(!sim.trajectory.is_empty());
+    for (u, s) in udp.trajectory.iter().zip(&sim.trajectory) {
+        assert_eq!((&u.state, &u.contact), (&s.state, &s.contact));
+        assert!(
+            close(u.rms_error_m, s.rms_error_m, 0.10, 0.002),
+            "{} {}: trajectory RMS {} m over UDP, {} m in process",
+            s.state,
+            s.contact,
+            u.rms_error_m,
+            s.rms_error_m
+        );
+    }
+    assert_eq!(udp.com.len(), sim.com.len());
+    for (u, s) in udp.com.iter().zip(&sim.com) {
+        assert_eq!(u.state, s.state);
+        assert!(
+            close(u.rms_error_m, s.rms_error_m, 0.10, 0.0005),
+            "{}: CoM RMS {} m over UDP, {} m in process",
+            s.state,
+            u.rms_error_m,
+            s.rms_error_m
+        );
+    }
+    let (u, s) = (
+        udp.chebyshev.as_ref().expect("UDP radius"),
+        sim.chebyshev.as_ref().expect("sim radius"),
+    );
+    assert!(close(u.min_radius, s.min_radius, 0.02, 1e-4), "{u:?} {s:?}");
+}
+
+#[test]
+fn a_dry_run_leaves_the_simulated_robot_where_it_was() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = scratch_dir("executor_udp", "dry-run");
+    // 4.5 s of plan = 900 cycles, plus the start move: the server stops by itself 1 s after the
+    // client is done, and reports.
+    let cycles = "1100";
+
+    let server = Server::start(&["--max-cycles", cycles]);
+    let log = dir.join("dry.mcap");
+    let o = run_udp(&server.address, &log, &["--dry-run"]);
+    assert_eq!(o.status.code(), Some(1), "{}{}", stdout(&o), stderr(&o));
+    let (code, report) = server.wait_exit(Duration::from_secs(30));
+    assert_eq!(code, Some(0), "{report}");
+    let dry_move = joint_move(&report);
+
+    // The same plan, not dry: the right arm swings towards the board.
+    let server = Server::start(&["--max-cycles", cycles]);
+    let o = run_udp(&server.address, &dir.join("live.mcap"), &[]);
+    assert_eq!(o.status.code(), Some(1), "{}{}", stdout(&o), stderr(&o));
+    let (code, live_report) = server.wait_exit(Duration::from_secs(30));
+    assert_eq!(code, Some(0), "{live_report}");
+    let live_move = joint_move(&live_report);
+
+    assert!(
+        dry_move < 0.02,
+        "dry run: the robot moved {dry_move} rad\n{report}"
+    );
+    assert!(
+        live_move > 0.3,
+        "live run: the robot moved only {live_move} rad\n{live_report}"
+    );
+    // The dry run's log: what was sent back is what was measured (the controller's own targets
+    // never reached the robot), so the encoders stayed at the first reading.
+    let file = read_log(&log).expect("dry-run log");
+    let joints = &file.log.joints;
+    assert!(joints.len() > 500, "{} joint records", joints.len());
+    let first = &joints[0].record.positions_measured_rad;
+    let drift = joints
+        .iter()
+        .flat_map(|r| {
+            r.record
+                .positions_measured_rad
+                .iter()
+                .zip(first)
+                .map(|(a, b)| (a - b).abs())
+        })
+        .fold(0.0_f64, f64::max);
+    assert!(drift < 0.02, "encoders drifted {drift} rad in the dry run");
+}
+
+/// The "largest joint move from the start: X rad" of serve-sim's report.
+fn joint_move(report: &str) -> f64 {
+    let line = report
+        .lines()
+        .find(|l| l.contains("largest joint move from the start"))
+        .unwrap_or_else(|| panic!("no joint move in\n{report}"));
+    line.split("start: ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("unreadable joint move in {line:?}"))
+}
+
+#[test]
+fn a_server_killed_mid_run_trips_the_watchdog_and_the_log_is_closed() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = scratch_dir("executor_udp", "killed");
+    let log = dir.join("killed.mcap");
+    let server = Server::start(&[]);
+    let address = server.address.clone();
+    let client = std::thread::spawn({
+        let log = log.clone();
+        move || run_udp(&address, &log, &[])
+    });
+    // Wait for the controller to start logging (after the IK and the start move), let the plan
+    // run half a second more, then cut the robot off.
+    let start = Instant::now();
+    while !log.exists() && start.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(log.exists(), "the client never started logging");
+    std::thread::sleep(Duration::from_millis(500));
+    server.kill();
+    let o = client.join().expect("client thread");
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{}{err}", stdout(&o));
+    assert!(err.contains("watchdog"), "{err}");
+
+    // The log was closed properly: it reads back, and says why the run stopped.
+    let summary = summary_of(&log);
+    match &summary.outcome {
+        PlanOutcome::Failed { reason, .. } => assert!(reason.contains("watchdog"), "{reason}"),
+        other => panic!("outcome {other:?}"),
+    }
+    assert!(
+        summary.duration_s > 0.2 && summary.duration_s < 4.4,
+        "logged {} s",
+        summary.duration_s
+    );
+    let o = executor(&["summary", log.to_str().expect("UTF-8 path")]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stdout(&o).contains("FAILED"), "{}", stdout(&o));
+}
+
+#[test]
+fn serve_sim_rejects_bad_input_with_exit_2() {
+    let o = executor(&["serve-sim", "no/such.plan.json", "--port", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no/such.plan.json"), "{}", stderr(&o));
+    let o = executor(&[
+        "serve-sim",
+        PLAN,
+        "--robot-model",
+        ROBOT,
+        "--split",
+        "--port",
+        "65535",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--split"), "{}", stderr(&o));
+    let o = executor(&[
+        "serve-sim",
+        PLAN,
+        "--robot-model",
+        ROBOT,
+        "--port",
+        "0",
+        "--friction",
+        "floor=slippery",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--friction floor=slippery"),
+        "{}",
+        stderr(&o)
+    );
+}
