@@ -6,9 +6,12 @@
 //! The UDP run is not bit-identical to the in-process one, for three reasons: (1) the slow move
 //! to the start posture sends one control cycle before the plan starts, so the UDP run is one
 //! period (5 ms) late; (2) the server runs in real time and, when the controller's answer misses
-//! its 5 ms window on a loaded machine, holds the previous targets for that cycle, which the
-//! in-process run never does; (3) the IMU orientation goes through roll–pitch–yaw on the wire
+//! its window on a loaded machine, holds the previous targets for that cycle, which the
+//! in-process run never does (its counters print `stale` and `missed`); (3) the IMU orientation goes through roll–pitch–yaw on the wire
 //! (rounding at 1e-16). The comparisons therefore use stated tolerances, not equality.
+//!
+//! The timing margins of the link are widened for the loaded test machine (see
+//! [`CLIENT_WATCHDOG_CYCLES`]); the hardware defaults stay 4 and 1 periods.
 //!
 //! The tests run one at a time (a lock): each starts two processes with a real-time server, and
 //! two such pairs on 2 cores would make the server miss controls.
@@ -29,6 +32,13 @@ const ROBOT: &str = "environments/robots/hrp4";
 /// right arm swings towards the board, touches it and its normal force is regulated from ~4 s).
 const RUN_S: &str = "4.5";
 const PERIOD_S: f64 = 0.005;
+/// The client's watchdog, in periods: 200 ms, not HRP-4's 20 ms. The simulator steps in about
+/// 4 of every 5 ms of a debug build on this VM, so a compiler on the other core deschedules it
+/// past 20 ms now and then (seen: 37 ms), which on the robot would be a real fault.
+const CLIENT_WATCHDOG_CYCLES: &str = "40";
+/// The server waits this many periods for a control before holding, for the same reason: a
+/// descheduled controller would otherwise make the server hold cycles the in-process run does not.
+const SERVER_CONTROL_TIMEOUT_CYCLES: &str = "10";
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
@@ -53,6 +63,7 @@ impl Server {
         let mut child = Command::new(binary("executor"))
             .current_dir(workspace_root())
             .args(["serve-sim", PLAN, "--robot-model", ROBOT, "--port", "0"])
+            .args(["--control-timeout-cycles", SERVER_CONTROL_TIMEOUT_CYCLES])
             .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -131,6 +142,8 @@ fn run_udp(address: &str, log: &Path, extra: &[&str]) -> Output {
         log,
         "--max-duration-s",
         RUN_S,
+        "--watchdog-cycles",
+        CLIENT_WATCHDOG_CYCLES,
     ];
     args.extend_from_slice(extra);
     executor(&args)
@@ -216,6 +229,24 @@ fn a_plan_over_udp_matches_the_in_process_simulator() {
     assert_eq!(sim.fall.fell, Some(false));
     assert_eq!(udp.fall.fell, None);
 
+    for (label, s) in [("in process", &sim), ("over UDP", &udp)] {
+        let force: Vec<String> = s
+            .normal_force
+            .iter()
+            .map(|f| format!("{} {:.3} N", f.contact, f.rms_error_n))
+            .collect();
+        let trajectory: Vec<String> = s
+            .trajectory
+            .iter()
+            .map(|t| format!("{} {:.2} mm", t.contact, t.rms_error_m * 1e3))
+            .collect();
+        let com: Vec<String> = s
+            .com
+            .iter()
+            .map(|c| format!("{} {:.2} mm", c.state, c.rms_error_m * 1e3))
+            .collect();
+        eprintln!("{label}: force RMS {force:?}; trajectory RMS {trajectory:?}; CoM RMS {com:?}");
+    }
     // Similar tracking: within 10 % (and a small absolute floor), the same cycles counted ±3.
     assert_eq!(udp.normal_force.len(), sim.normal_force.len());
     assert!(!sim.normal_force.is_empty());
@@ -266,14 +297,16 @@ fn a_plan_over_udp_matches_the_in_process_simulator() {
 fn a_dry_run_leaves_the_simulated_robot_where_it_was() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch_dir("executor_udp", "dry-run");
-    // 4.5 s of plan = 900 cycles, plus the start move: the server stops by itself 1 s after the
-    // client is done, and reports.
-    let cycles = "1100";
+    // 4.5 s of plan = 900 cycles, plus the start move: the server stops by itself 18 cycles
+    // after the client is done (each waiting 10 periods for a control that no longer comes), and
+    // reports.
+    let cycles = "920";
 
     let server = Server::start(&["--max-cycles", cycles]);
     let log = dir.join("dry.mcap");
     let o = run_udp(&server.address, &log, &["--dry-run"]);
     assert_eq!(o.status.code(), Some(1), "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("UNFINISHED: 1 of 8"), "{}", stdout(&o));
     let (code, report) = server.wait_exit(Duration::from_secs(30));
     assert_eq!(code, Some(0), "{report}");
     let dry_move = joint_move(&report);
@@ -282,6 +315,7 @@ fn a_dry_run_leaves_the_simulated_robot_where_it_was() {
     let server = Server::start(&["--max-cycles", cycles]);
     let o = run_udp(&server.address, &dir.join("live.mcap"), &[]);
     assert_eq!(o.status.code(), Some(1), "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("UNFINISHED: 1 of 8"), "{}", stdout(&o));
     let (code, live_report) = server.wait_exit(Duration::from_secs(30));
     assert_eq!(code, Some(0), "{live_report}");
     let live_move = joint_move(&live_report);

@@ -49,6 +49,11 @@ pub struct RunArgs {
     /// Give up after this much robot time, s.
     #[arg(long, value_name = "S", default_value_t = 600.0)]
     pub max_duration_s: f64,
+    /// With `--robot udp://…`: the watchdog holds and stops the run when no valid sensors came
+    /// for more than this many control periods (4 = 20 ms on HRP-4; more only for a simulated
+    /// robot on a loaded machine, e.g. `serve-sim` in CI).
+    #[arg(long, value_name = "N", default_value_t = 4)]
+    pub watchdog_cycles: u32,
     /// With `--robot udp://…`: speed of the initial move from the measured posture to the
     /// plan's first posture, rad/s (of the joint that moves most).
     #[arg(long, value_name = "RAD_PER_S", default_value_t = 0.1)]
@@ -135,6 +140,7 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
             link,
             UdpRobotOptions {
                 dry_run: args.dry_run,
+                watchdog_cycles: args.watchdog_cycles,
                 ..Default::default()
             },
         )
