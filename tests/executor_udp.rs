@@ -60,9 +60,16 @@ struct Server {
 impl Server {
     /// Starts `executor serve-sim PLAN --port 0 …` and reads the address from its first line.
     fn start(extra: &[&str]) -> Self {
+        let mut args = vec!["--port", "0"];
+        args.extend_from_slice(extra);
+        Self::start_on(&args)
+    }
+
+    /// Starts `executor serve-sim PLAN ARGS…` and reads the address from its first line.
+    fn start_on(extra: &[&str]) -> Self {
         let mut child = Command::new(binary("executor"))
             .current_dir(workspace_root())
-            .args(["serve-sim", PLAN, "--robot-model", ROBOT, "--port", "0"])
+            .args(["serve-sim", PLAN, "--robot-model", ROBOT])
             .args(["--control-timeout-cycles", SERVER_CONTROL_TIMEOUT_CYCLES])
             .args(extra)
             .stdout(Stdio::piped())
@@ -432,5 +439,59 @@ fn serve_sim_rejects_bad_input_with_exit_2() {
         stderr(&o).contains("--friction floor=slippery"),
         "{}",
         stderr(&o)
+    );
+}
+
+/// Two consecutive free UDP ports of 127.0.0.1 (sensors, control), found by binding and releasing.
+fn free_port_pair() -> u16 {
+    for _ in 0..100 {
+        let first = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind a free port");
+        let port = first.local_addr().expect("bound").port();
+        if port < u16::MAX && std::net::UdpSocket::bind(("127.0.0.1", port + 1)).is_ok() {
+            return port;
+        }
+    }
+    panic!("no two consecutive free UDP ports");
+}
+
+#[test]
+fn split_ports_like_hrp4() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = scratch_dir("executor_udp", "split");
+    let port = free_port_pair();
+    let server = Server::start_on(&["--split", "--port", &port.to_string()]);
+    assert_eq!(
+        server.address,
+        format!("udp://127.0.0.1:{port}?control_port={}", port + 1)
+    );
+    let log = dir.join("split.mcap");
+    let o = executor(&[
+        "run",
+        PLAN,
+        "--robot-model",
+        ROBOT,
+        "--robot",
+        &server.address,
+        "--log",
+        log.to_str().expect("UTF-8 path"),
+        "--max-duration-s",
+        "1.5",
+        "--watchdog-cycles",
+        CLIENT_WATCHDOG_CYCLES,
+    ]);
+    server.kill();
+    assert_eq!(o.status.code(), Some(1), "{}{}", stdout(&o), stderr(&o));
+    let summary = summary_of(&log);
+    assert_eq!(summary.states[0].name, "stand");
+    assert_eq!(
+        summary.states[0].result,
+        StateResult::Done,
+        "{}",
+        stdout(&o)
+    );
+    assert!(
+        close(summary.duration_s, 1.5, 0.0, 2.0 * PERIOD_S),
+        "{} s",
+        summary.duration_s
     );
 }
