@@ -495,3 +495,24 @@ fn split_ports_like_hrp4() {
         summary.duration_s
     );
 }
+
+#[test]
+#[cfg(unix)]
+fn ctrl_c_stops_serve_sim_with_its_report() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let server = Server::start(&[]);
+    let pid = server.child.id().to_string();
+    let o = Command::new("kill")
+        .args(["-INT", &pid])
+        .output()
+        .expect("run kill");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (code, report) = server.wait_exit(Duration::from_secs(10));
+    assert_eq!(code, Some(0), "{report}");
+    // Nobody connected: no cycle ran and the robot did not move.
+    assert!(report.contains("serve-sim: 0 cycles; 0 hellos"), "{report}");
+    assert!(
+        joint_move(&report) < 1e-9,
+        "the robot moved unserved\n{report}"
+    );
+}

@@ -103,11 +103,12 @@ pub fn run(args: &ServeSimArgs) -> Result<Outcome, CliError> {
     let address = server
         .address()
         .map_err(|e| CliError::Other(format!("--port {}: {e}", args.port)))?;
+    // The Ctrl-C handler first: once the address is out, a client or a Ctrl-C can come.
+    let stop = interrupt_flag();
     // The first line of the output: tests and scripts read the address (and the port chosen for
     // `--port 0`) from it.
     println!("serve-sim: plan {} on {address}", plan.plan.name);
 
-    let stop = interrupt_flag();
     let result = server.run(stop);
     let stats = server.stats().clone();
     print_report(&stats, &start, server.backend());
