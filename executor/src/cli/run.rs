@@ -31,8 +31,8 @@ pub struct RunArgs {
     /// `udp://HOST` uses the robot's split ports 4444/4445).
     #[arg(long, value_name = "sim|udp://HOST:PORT", default_value = "sim")]
     pub robot: String,
-    /// With `--robot udp://…`: run the whole controller on the live sensors but send the
-    /// measured joint angles back (the robot holds).
+    /// With `--robot udp://…`: run the whole controller on the live sensors but send back the
+    /// joint angles measured when the link came up (the robot holds where it was).
     #[arg(long)]
     pub dry_run: bool,
     /// Robot directory holding one `*.robot.json` (default: the plan's `robot`).
@@ -53,6 +53,11 @@ pub struct RunArgs {
     /// Give up after this much robot time, s.
     #[arg(long, value_name = "S", default_value_t = 600.0)]
     pub max_duration_s: f64,
+    /// With `--robot udp://…`: the watchdog holds and stops the run when no valid sensors came
+    /// for more than this many control periods (4 = 20 ms on HRP-4; more only for a simulated
+    /// robot on a loaded machine, e.g. `serve-sim` in CI).
+    #[arg(long, value_name = "N", default_value_t = 4)]
+    pub watchdog_cycles: u32,
     /// With `--robot udp://…`: speed of the initial move from the measured posture to the
     /// plan's first posture, rad/s (of the joint that moves most).
     #[arg(long, value_name = "RAD_PER_S", default_value_t = 0.1)]
@@ -75,16 +80,7 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
         args.plan.clone()
     };
     let plan = load_plan_file(&plan_path)?;
-    let robot_dir = match (&args.robot_model, &plan.plan.robot) {
-        (Some(dir), _) => dir.clone(),
-        (None, Some(dir)) => PathBuf::from(dir),
-        (None, None) => {
-            return Err(CliError::Other(format!(
-                "{}: robot: the plan names no robot directory; pass --robot-model DIR",
-                args.plan.display()
-            )))
-        }
-    };
+    let robot_dir = robot_directory(&plan_path, args.robot_model.as_ref(), &plan)?;
     let robot = load_robot(&description_file(&robot_dir)?, &LoadOptions::default())
         .map_err(|e| CliError::Other(format!("{}: {e}", robot_dir.display())))?;
     if !(args.max_duration_s.is_finite() && args.max_duration_s > 0.0) {
@@ -160,6 +156,7 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
             link,
             UdpRobotOptions {
                 dry_run: args.dry_run,
+                watchdog_cycles: args.watchdog_cycles,
                 ..Default::default()
             },
         )
@@ -270,6 +267,22 @@ fn plan_scenario_file(
     Ok(Some(plan_path))
 }
 
+/// The robot directory: `--robot-model`, else the plan's `robot`.
+pub(super) fn robot_directory(
+    plan_path: &Path,
+    robot_model: Option<&PathBuf>,
+    plan: &LoadedPlan,
+) -> Result<PathBuf, CliError> {
+    match (robot_model, &plan.plan.robot) {
+        (Some(dir), _) => Ok(dir.clone()),
+        (None, Some(dir)) => Ok(PathBuf::from(dir)),
+        (None, None) => Err(CliError::Other(format!(
+            "{}: robot: the plan names no robot directory; pass --robot-model DIR",
+            plan_path.display()
+        ))),
+    }
+}
+
 fn logger<'p>(
     path: &Path,
     plan: &'p LoadedPlan,
@@ -314,7 +327,7 @@ fn finish(
 }
 
 /// `SURFACE=MU` with μ finite and ≥ 0.
-fn parse_friction(spec: &str) -> Result<(String, f64), CliError> {
+pub(super) fn parse_friction(spec: &str) -> Result<(String, f64), CliError> {
     let bad = |problem: &str| CliError::Other(format!("--friction {spec}: {problem}"));
     let (surface, mu) = spec
         .split_once('=')
