@@ -46,8 +46,9 @@ pub struct LinkModel {
 
 impl LinkModel {
     /// The model's actuated joints with their URDF limits, the description's force sensors and
-    /// half-sitting posture; the reference joint order is the model's own (no ignored joint) until
-    /// [`Self::with_reference_joint_order`] gives the real robot's.
+    /// half-sitting posture; the reference joint order is the description's
+    /// `reference_joint_order` when it has one, else the model's own (no ignored joint);
+    /// [`Self::with_reference_joint_order`] replaces it.
     pub fn from_robot(robot: &LoadedRobot) -> Self {
         let joints: Vec<LinkJoint> = robot
             .model
@@ -60,7 +61,11 @@ impl LinkModel {
             })
             .collect();
         Self {
-            reference_joint_order: joints.iter().map(|j| j.name.clone()).collect(),
+            reference_joint_order: robot
+                .description
+                .reference_joint_order
+                .clone()
+                .unwrap_or_else(|| joints.iter().map(|j| j.name.clone()).collect()),
             joints,
             half_sitting_rad: robot.description.half_sitting_rad.clone(),
             force_sensors: robot
@@ -297,5 +302,36 @@ mod tests {
             .joints
             .iter()
             .all(|j| j.lower_rad < j.upper_rad && j.velocity_radps > 0.0));
+    }
+
+    #[test]
+    fn the_descriptions_reference_joint_order_is_the_wire_order() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../environments/robots/hrp4/hrp4.robot.json");
+        let mut robot = planner::robot::load_robot(&path, &Default::default()).expect("hrp4 loads");
+        let mut order: Vec<String> = robot
+            .model
+            .actuated_joints()
+            .map(|j| j.name.clone())
+            .collect();
+        order.reverse();
+        order.insert(3, "R_GRIPPER_EXTRA".into());
+        robot.description.reference_joint_order = Some(order.clone());
+        robot
+            .description
+            .half_sitting_rad
+            .insert("R_GRIPPER_EXTRA".into(), 0.25);
+        let link = LinkModel::from_robot(&robot);
+        assert_eq!(link.reference_joint_order, order);
+        let map = link.joint_map().expect("valid");
+        assert_eq!(map.wire_len(), map.controlled_len() + 1);
+        let n = map.controlled_len();
+        let controlled: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let mut wire = Vec::new();
+        map.scatter(&controlled, &mut wire);
+        // The extra joint holds its half-sitting value; the model's first joint is last on the wire.
+        assert_eq!(wire[3], 0.25);
+        assert_eq!(wire[wire.len() - 1], 0.0);
+        assert_eq!(wire[0], (n - 1) as f64);
     }
 }

@@ -96,6 +96,11 @@ pub struct RobotDescription {
     /// Non-adjacent link pairs the collision checker skips (adjacent links are always skipped).
     pub collision_ignore: Vec<[String; 2]>,
     pub trajectory_limits: TrajectoryLimits,
+    /// The real robot's joint order on its control link (mc_udp's encoders and targets), when it
+    /// differs from the model's actuated joints: it may hold joints the model lacks (the link
+    /// holds them at their half-sitting value). Absent: the model's order.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_joint_order: Option<Vec<String>>,
 }
 
 /// Format tag this code reads.
