@@ -230,3 +230,41 @@ fn run_refuses_bad_options_naming_them() {
         stderr(&o)
     );
 }
+
+#[test]
+fn ctrl_c_stops_a_run_cleanly_with_a_readable_log() {
+    // The example plan runs ~17 s of robot time; Ctrl-C (SIGINT) one second in must stop it after
+    // the current cycle, exit 1 (the plan did not complete), and leave a closed, readable log
+    // whose running state is marked failed with the interruption.
+    let dir = scratch_dir("executor_cli", "ctrl-c");
+    let log = dir.join("interrupted.mcap");
+    let mut child = Command::new(binary("executor"))
+        .current_dir(workspace_root())
+        .args([
+            "run",
+            "planner/src/plan/testdata/example.plan.json",
+            "--robot-model",
+            "environments/robots/hrp4",
+            "--log",
+            log.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("executor starts");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(sent.success());
+    let out = child.wait_with_output().expect("executor exits");
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let summary = executor(&["summary", log.to_str().unwrap()]);
+    assert_eq!(summary.status.code(), Some(1), "{}", stderr(&summary));
+    assert!(
+        stdout(&summary).contains("interrupted (Ctrl-C)"),
+        "{}",
+        stdout(&summary)
+    );
+}

@@ -66,6 +66,8 @@ pub struct RunArgs {
 
 /// Runs `executor run`.
 pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
+    // First: a Ctrl-C during the set-up must not kill the process before the log exists.
+    let stop = interrupt_flag();
     let default_log = |name: &str| {
         Path::new("target")
             .join("runs")
@@ -111,7 +113,6 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
         hold_after_end_s: 1.0,
         max_duration_s: args.max_duration_s,
     };
-    let stop = interrupt_flag();
     let summary = if args.robot == "sim" {
         if args.dry_run {
             return Err(CliError::Other(
