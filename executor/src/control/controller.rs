@@ -337,7 +337,9 @@ impl Controller {
             }
         }
 
-        // 1. Estimator, anchored on the held contacts of the current state.
+        // 1. Estimator, anchored on the held contacts of the current state, and on the contacts
+        //    it removes while the CoM is still moving over the remaining ones (they are still
+        //    on the ground, held in place).
         let state_index = self.fsm.current_index();
         self.anchors.clear();
         {
@@ -349,6 +351,16 @@ impl Controller {
                         patch_frame: self.surfaces[self.slots[state_index][k]].frame,
                         pose_world_patch: c.pose_world_surface(),
                     });
+                }
+            }
+            if self.settling_since.is_some() && self.entered == Some(state_index) {
+                for c in self.fsm.removed() {
+                    if let Some(s) = self.surfaces.iter().find(|s| s.name == c.name) {
+                        self.anchors.push(Anchor {
+                            patch_frame: s.frame,
+                            pose_world_patch: c.pose_world_surface(),
+                        });
+                    }
                 }
             }
         }
@@ -749,7 +761,11 @@ impl Controller {
                 },
             );
         }
-        // Released contacts lift off along their normal over the first half of the state.
+        // Released contacts stay held where they are while the CoM moves over the remaining
+        // contacts (the weight leaves them through the CoM's motion, not by pulling the limb
+        // away: lifting a loaded foot at once drops the robot onto the other one), then lift
+        // off along their normal over the first half of the state.
+        let settling = self.settling_since.is_some();
         for c in self.fsm.removed() {
             let Some(slot) = self.surfaces.iter().position(|s| s.name == c.name) else {
                 continue;
@@ -757,6 +773,42 @@ impl Controller {
             let frame = self.surfaces[slot].frame;
             let pose = self.estimator.data().pose_world_frame[frame.0];
             let start = c.pose_world_surface();
+            if settling {
+                frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
+                let g = s.fixed_contact_gain_per_s;
+                let e_pos = start.translation.vector - pose.translation.vector;
+                let e_rot = (start.rotation * pose.rotation.inverse()).scaled_axis();
+                let rhs = [
+                    g * e_pos.x,
+                    g * e_pos.y,
+                    g * e_pos.z,
+                    g * e_rot.x,
+                    g * e_rot.y,
+                    g * e_rot.z,
+                ];
+                self.wbc.add_equality_rows(&self.jac, &rhs);
+                let measured = self.measured[slot];
+                put_report(
+                    &mut self.output.contacts,
+                    &mut n_reports,
+                    &c.name,
+                    ContactReport {
+                        name: String::new(),
+                        role: ContactRole::Released,
+                        in_balance: false,
+                        desired_force_local_n: Vector3::zeros(),
+                        desired_torque_local_nm: Vector3::zeros(),
+                        measured_force_local_n: measured.map(|w| w.force_local_n),
+                        measured_torque_local_nm: measured.map(|w| w.torque_local_nm),
+                        normal_force_target_n: None,
+                        friction_estimate: None,
+                        friction_plan: c.friction,
+                        patch_position_desired_world_m: start.translation.vector,
+                        patch_position_actual_world_m: pose.translation.vector,
+                    },
+                );
+                continue;
+            }
             let normal = start.rotation * Vector3::z();
             let half = 0.5 * state.duration_s;
             let s_lift = (t_state / half).min(1.0);
