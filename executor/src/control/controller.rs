@@ -425,12 +425,17 @@ impl Controller {
                 let start = sample_trajectory(tr, 0.0).pose_world_patch;
                 let actual = self.estimator.data().pose_world_frame[self.surfaces[slot].frame.0];
                 let duration = tr.waypoints.last().map_or(0.0, |w| w.time_s);
+                let position_world_m = actual.translation.vector - start.translation.vector;
                 if duration > 0.0 {
                     self.offsets[slot] = Some(EntryOffset {
-                        position_world_m: actual.translation.vector - start.translation.vector,
+                        position_world_m,
                         rotation_world_rad: (actual.rotation * start.rotation.inverse())
                             .scaled_axis(),
-                        duration_s: duration,
+                        duration_s: entry_blend_s(
+                            position_world_m.norm(),
+                            tr.limits.max_velocity_mps,
+                            duration,
+                        ),
                     });
                 }
             }
@@ -1091,12 +1096,29 @@ struct EntryOffset {
     position_world_m: Vector3<f64>,
     /// Rotation vector of `R_actual R_startᵀ`, world axes.
     rotation_world_rad: Vector3<f64>,
-    /// Duration of the trajectory the offset fades over, s.
+    /// Time the offset fades over from the trajectory's start, s.
     duration_s: f64,
 }
 
+/// How long the state-entry offset of a trajectory takes to fade out, s: the time to cover
+/// it at 2/3 of the trajectory's speed limit (the smoothstep's peak rate is 1.5 × the mean),
+/// at least 0.5 s, and at most the first third of the trajectory. The offset must be gone
+/// early: the plan's path is collision-checked, the path bent by the offset is not, and a
+/// swing ends at its target surface, so a path still bent when it reaches the surface can
+/// meet it from the wrong side (the right hand caught the board's edge that way, its
+/// sensor reading −100 N along the pad normal).
+fn entry_blend_s(offset_m: f64, max_velocity_mps: f64, duration_s: f64) -> f64 {
+    let cover = if max_velocity_mps > 0.0 {
+        1.5 * offset_m / max_velocity_mps
+    } else {
+        duration_s
+    };
+    let third = duration_s / 3.0;
+    cover.max(0.5).min(third).min(duration_s)
+}
+
 /// A trajectory sample with the state-entry offset faded out: `goal = traj(t) + (1 − σ) Δ`,
-/// `σ(u) = 3u² − 2u³` over the trajectory's duration, so the motion starts where the patch was
+/// `σ(u) = 3u² − 2u³` over the blend time ([`entry_blend_s`]), so the motion starts where the patch was
 /// and ends where the plan puts it; the feed-forward includes `−σ' Δ / T`.
 fn blend(
     sample: super::fsm::TrajectorySample,
