@@ -68,6 +68,9 @@ pub struct Controller {
     safety: SafetyMonitor,
     friction: Vec<Option<FrictionEstimator>>,
     friction_gamma: f64,
+    /// Per surface slot: the patch position (world) at the last cycle, and the low-passed speed
+    /// of the patch along its plan's contact plane, m/s (the friction estimator's slip gate).
+    patch_motion: Vec<PatchMotion>,
     measured: Vec<Option<PatchWrench>>,
     targets: JointTargets,
     started: bool,
@@ -231,6 +234,7 @@ impl Controller {
             safety: SafetyMonitor::new(n_surfaces),
             friction: vec![None; n_surfaces],
             friction_gamma,
+            patch_motion: vec![PatchMotion::default(); n_surfaces],
             measured: vec![None; n_surfaces],
             targets: JointTargets {
                 positions_rad: vec![0.0; joints.len()],
@@ -449,7 +453,7 @@ impl Controller {
             if c.mode != PlanContactMode::Sliding || self.fsm.is_added(k) {
                 continue;
             }
-            let speed = self
+            let planned_speed = self
                 .fsm
                 .trajectory(&c.name)
                 .map(|tr| {
@@ -459,6 +463,18 @@ impl Controller {
                     (v - n * n.dot(&v)).norm()
                 })
                 .unwrap_or(0.0);
+            // Eq. (40) holds while the patch *slips*: a commanded slide whose patch still
+            // sticks (the tangential force building up towards μ f_n, as at the start of
+            // every slide) measures less than μ. The slip is the patch's measured motion in
+            // its plane (estimated kinematics, low-passed over PATCH_SPEED_TAU_S).
+            let position = self.estimator.data().pose_world_frame[self.surfaces[slot].frame.0]
+                .translation
+                .vector;
+            let normal = c.pose_world_surface().rotation * Vector3::z();
+            let measured_speed =
+                self.patch_motion[slot].update(time, &position, &normal, PATCH_SPEED_TAU_S);
+            let min_speed = self.settings.friction_min_speed_mps;
+            let slipping = planned_speed > min_speed && measured_speed > min_speed;
             let est = self.friction[slot].get_or_insert_with(|| {
                 FrictionEstimator::new(
                     c.friction,
@@ -468,10 +484,7 @@ impl Controller {
                 )
             });
             if let Some(w) = self.measured[slot] {
-                est.update(
-                    &w.force_local_n,
-                    speed > self.settings.friction_min_speed_mps,
-                );
+                est.update(&w.force_local_n, slipping);
             }
         }
 
@@ -715,8 +728,13 @@ impl Controller {
                         f_n,
                         s.max_admittance_speed_mps,
                     );
-                    let normal = goal.rotation * Vector3::z();
-                    let height = normal.dot(&(pose.translation.vector - goal.translation.vector));
+                    // The height is measured from the plan's contact plane, not from the
+                    // (moving) goal: the reference integrates the admittance in a fixed frame,
+                    // so the fading state-entry offset of a sliding contact, which holds the
+                    // estimation error along the normal, does not pull the patch off.
+                    let plane = c.pose_world_surface();
+                    let normal = plane.rotation * Vector3::z();
+                    let height = normal.dot(&(pose.translation.vector - plane.translation.vector));
                     // The local z row: the patch normal is the goal's to within the tilt.
                     target[2] = admittance::track_reference_height(
                         &mut self.normal_ref_m[slot],
@@ -1087,6 +1105,42 @@ impl Controller {
             s.max_base_acceleration_mps2,
             s.fall_duration_s,
         );
+    }
+}
+
+/// Time constant of the low-pass on a sliding patch's measured speed, s: 10 cycles, enough
+/// to keep a 0.1 mm jitter of the estimated patch position (2 cm/s over one 5 ms cycle)
+/// below the 5 mm/s slip threshold.
+const PATCH_SPEED_TAU_S: f64 = 0.05;
+
+/// The measured in-plane speed of a patch: finite differences of its estimated position,
+/// low-passed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct PatchMotion {
+    last: Option<(f64, Vector3<f64>)>,
+    speed_mps: f64,
+}
+
+impl PatchMotion {
+    /// One sample at `time_s`; returns the filtered speed along the plane of `normal`.
+    fn update(
+        &mut self,
+        time_s: f64,
+        position_world_m: &Vector3<f64>,
+        normal: &Vector3<f64>,
+        tau_s: f64,
+    ) -> f64 {
+        if let Some((t, p)) = self.last {
+            let dt = time_s - t;
+            if dt > 0.0 {
+                let d = position_world_m - p;
+                let raw = (d - normal * normal.dot(&d)).norm() / dt;
+                let a = (-dt / tau_s).exp();
+                self.speed_mps = a * self.speed_mps + (1.0 - a) * raw;
+            }
+        }
+        self.last = Some((time_s, *position_world_m));
+        self.speed_mps
     }
 }
 

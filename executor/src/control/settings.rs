@@ -71,6 +71,9 @@ pub struct ControllerSettings {
     /// reference controller's τ ≈ 5 s).
     pub friction_time_constant_s: f64,
     /// Start the friction filter from its first valid measurement instead of the plan's μ.
+    /// Off by default: the first measurements of a slide come while the patch still partly
+    /// sticks (its tangential force short of μ f_n), and a seed from them sat 25 % below the
+    /// board's μ = 1 on the simulated HRP-4, tripping the friction safety.
     pub friction_seed_with_first_measurement: bool,
     /// Safety: a sliding contact's friction estimate more than this fraction below the plan's μ
     /// (after `friction_min_samples` valid measurements) stops the motion.
@@ -133,7 +136,7 @@ impl Default for ControllerSettings {
             friction_min_normal_force_n: 0.5,
             friction_min_speed_mps: 0.005,
             friction_time_constant_s: 1.0,
-            friction_seed_with_first_measurement: true,
+            friction_seed_with_first_measurement: false,
             friction_safety_fraction: 0.15,
             friction_min_samples: 100,
             force_error_margin_n: 10.0,
