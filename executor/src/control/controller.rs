@@ -701,10 +701,28 @@ impl Controller {
                     .cap_magnitude(s.max_tracking_angular_speed_radps);
             if role == ContactRole::Held {
                 let g = s.fixed_contact_gain_per_s;
+                // Normal-force admittance on the held contact (settings
+                // `held_force_admittance_mps_per_n`), once it touches: the patch cannot move
+                // into the surface, so the push integrates into the joint targets and the
+                // servos press harder, until the measured normal force is the Chebyshev QP's.
+                let push =
+                    match measured.filter(|w| in_balance && w.force_local_n.z > TOUCH_FORCE_N) {
+                        Some(w) => {
+                            let normal = c.pose_world_surface().rotation * Vector3::z();
+                            normal
+                                * admittance::normal_velocity_mps(
+                                    s.held_force_admittance_mps_per_n,
+                                    f_des.z,
+                                    w.force_local_n.z,
+                                    s.max_held_admittance_speed_mps,
+                                )
+                        }
+                        None => Vector3::zeros(),
+                    };
                 let rhs = [
-                    g * e_pos.x,
-                    g * e_pos.y,
-                    g * e_pos.z,
+                    g * e_pos.x + push.x,
+                    g * e_pos.y + push.y,
+                    g * e_pos.z + push.z,
                     g * e_rot.x,
                     g * e_rot.y,
                     g * e_rot.z,

@@ -107,6 +107,16 @@ pub struct ControllerSettings {
     pub com_settle_tolerance_m: f64,
     /// Safety: longest such wait, s.
     pub com_settle_timeout_s: f64,
+    /// Normal-force admittance of the *held* (fixed, unregulated) contacts, m/s per N: their
+    /// patch is pushed along its normal at `K (f_n,measured − f_n,Chebyshev)` on top of the
+    /// hold, so the normal forces follow the Chebyshev QP's distribution (Kajita's foot force
+    /// difference control, generalised to every fixed contact). Without it the split between
+    /// the held contacts is whatever the position-controlled chain makes it: HRP-4's left foot
+    /// on the μ = 0.25 slope carried 60–100 N instead of ~125 N and slid at the cone's edge.
+    /// 0 turns it off.
+    pub held_force_admittance_mps_per_n: f64,
+    /// Its speed bound, m/s.
+    pub max_held_admittance_speed_mps: f64,
 }
 
 impl Default for ControllerSettings {
@@ -151,6 +161,8 @@ impl Default for ControllerSettings {
             com_reference_speed_mps: 0.05,
             com_settle_tolerance_m: 0.005,
             com_settle_timeout_s: 5.0,
+            held_force_admittance_mps_per_n: 0.0002,
+            max_held_admittance_speed_mps: 0.01,
         }
     }
 }
@@ -208,6 +220,10 @@ impl ControllerSettings {
                 self.max_fixed_contact_residual_m,
             ),
             ("max_com_error_m", self.max_com_error_m),
+            (
+                "max_held_admittance_speed_mps",
+                self.max_held_admittance_speed_mps,
+            ),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -227,6 +243,10 @@ impl ControllerSettings {
             ("force_error_duration_s", self.force_error_duration_s),
             ("fall_duration_s", self.fall_duration_s),
             ("release_lift_m", self.release_lift_m),
+            (
+                "held_force_admittance_mps_per_n",
+                self.held_force_admittance_mps_per_n,
+            ),
         ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

@@ -16,10 +16,14 @@ pub struct SimOptions {
     /// dofs²): two thirds of the time of a step for our 41-link, 42-dof robot), so substeps are
     /// what costs; at a 1 ms step one substep already is 4× finer than rapier's default substep.
     pub solver_iterations: usize,
-    /// rapier's projected Gauss–Seidel sweeps per substep (default 4; rapier's default is 1).
+    /// rapier's projected Gauss–Seidel sweeps per substep (default 10; rapier's default is 1).
     /// With 4 substeps × 1 sweep, the standing robot's two feet (a closed loop through the legs)
     /// kept ±10 N·m of internal yaw torque and its hip yaw joints crept 2 mrad/s; with 4 × 2 or
-    /// 1 × 4, ±1 N·m and no creep (`standing_robot_…` test).
+    /// 1 × 4, ±1 N·m and no creep (`standing_robot_…` test). Under the paper plan's sustained
+    /// hand loads (20–40 N tangential on the feet, far inside their friction cones), 1 × 4 still
+    /// let both feet creep ~1 mm/s (45 mm over 35 s, the right foot at ‖f_t‖/f_n < 0.1 on
+    /// μ = 0.5), which the base estimator, anchored on the planned foot poses, cannot see; with
+    /// 1 × 10 the feet stay within 1.5 mm of where they landed for the whole 35 s.
     pub pgs_iterations: usize,
     /// Position error at which a joint's PD motor reaches its effort limit, rad (default
     /// 0.02): the stiffness of joint `i` is `k_i = effort_i / saturation_error_rad`.
@@ -47,7 +51,7 @@ impl Default for SimOptions {
             physics_step_s: 1e-3,
             control_period_s: 5e-3,
             solver_iterations: 1,
-            pgs_iterations: 4,
+            pgs_iterations: 10,
             saturation_error_rad: 0.02,
             damping_ratio: 1.0,
             robot_friction: 1.0,
