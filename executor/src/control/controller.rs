@@ -740,8 +740,10 @@ impl Controller {
                     // Normal admittance along the patch z, tracked through its integrating
                     // reference height; CoP admittance once touching (`admittance`).
                     let f_n = measured.map_or(0.0, |w| w.force_local_n.z);
+                    let gain = s.force_admittance_mps_per_n
+                        * (s.admittance_force_scale_n / f_target.abs()).min(1.0);
                     let v_adm = admittance::normal_velocity_mps(
-                        s.force_admittance_mps_per_n,
+                        gain,
                         f_target,
                         f_n,
                         s.max_admittance_speed_mps,
