@@ -85,6 +85,9 @@ pub struct Controller {
     /// Per surface slot: the offset `(position, rotation vector, duration)` between the patch
     /// and its trajectory's start when the state began, faded out over the trajectory.
     offsets: Vec<Option<EntryOffset>>,
+    /// A swing whose start is too far from its planned start to blend in: the patch first
+    /// moves there (the state's clock held), then the plan's trajectory runs unmodified.
+    pre_move: Option<PreMove>,
     /// Per surface slot: the pose a free limb (no contact in the state) holds, taken when the
     /// state began.
     free_hold: Vec<Option<Isometry3<f64>>>,
@@ -249,6 +252,7 @@ impl Controller {
             balance_inputs: Vec::with_capacity(n_surfaces),
             desired: Vec::with_capacity(n_surfaces),
             offsets: vec![None; n_surfaces],
+            pre_move: None,
             free_hold: vec![None; n_surfaces],
             normal_ref_m: vec![None; n_surfaces],
             entered: None,
@@ -401,7 +405,6 @@ impl Controller {
         }
         let fsm_status = self.fsm.status().clone();
         let state_index = self.fsm.current_index();
-        let t_state = self.fsm.time_in_state_s(time);
         if status_before == FsmStatus::Running && state_index != self.output.state_index {
             for slot in 0..self.surfaces.len() {
                 self.safety.reset_slot(slot);
@@ -430,20 +433,41 @@ impl Controller {
                 let actual = self.estimator.data().pose_world_frame[self.surfaces[slot].frame.0];
                 let duration = tr.waypoints.last().map_or(0.0, |w| w.time_s);
                 let position_world_m = actual.translation.vector - start.translation.vector;
-                if duration > 0.0 {
+                let blend_s = entry_blend_s(
+                    position_world_m.norm(),
+                    tr.limits.max_velocity_mps,
+                    duration,
+                );
+                let blend_needed = 1.5 * position_world_m.norm()
+                    / tr.limits.max_velocity_mps.max(f64::MIN_POSITIVE);
+                if self.fsm.is_added(k) && duration > 0.0 && blend_needed > blend_s {
+                    let target = &state.contacts[k];
+                    self.pre_move = Some(PreMove::new(
+                        slot,
+                        actual,
+                        start,
+                        target.pose_world_surface().rotation * Vector3::z(),
+                        tr.limits.max_velocity_mps,
+                        time,
+                    ));
+                } else if duration > 0.0 {
                     self.offsets[slot] = Some(EntryOffset {
                         position_world_m,
                         rotation_world_rad: (actual.rotation * start.rotation.inverse())
                             .scaled_axis(),
-                        duration_s: entry_blend_s(
-                            position_world_m.norm(),
-                            tr.limits.max_velocity_mps,
-                            duration,
-                        ),
+                        duration_s: blend_s,
                     });
                 }
             }
         }
+        if let Some(pm) = &self.pre_move {
+            if self.entered != Some(state_index) || time - pm.start_s >= pm.duration_s {
+                self.pre_move = None;
+            } else {
+                self.fsm.hold_clock(time);
+            }
+        }
+        let t_state = self.fsm.time_in_state_s(time);
         let t2 = Instant::now();
 
         // 3. Friction estimation (eq. 40–42) on the sliding contacts, from their own sensor.
@@ -667,8 +691,10 @@ impl Controller {
                 .fsm
                 .trajectory(&c.name)
                 .map(|tr| sample_trajectory(tr, t_state));
-            let (goal, v_ff, w_ff) = match (role, sample) {
-                (ContactRole::Swing | ContactRole::Sliding, Some(sm)) => {
+            let pre_move = self.pre_move.as_ref().filter(|p| p.slot == slot);
+            let (goal, v_ff, w_ff) = match (role, sample, pre_move) {
+                (ContactRole::Swing, _, Some(pm)) => pm.sample(time),
+                (ContactRole::Swing | ContactRole::Sliding, Some(sm), _) => {
                     blend(sm, self.offsets[slot], t_state)
                 }
                 _ => (c.pose_world_surface(), Vector3::zeros(), Vector3::zeros()),
@@ -1172,6 +1198,78 @@ struct EntryOffset {
     rotation_world_rad: Vector3<f64>,
     /// Time the offset fades over from the trajectory's start, s.
     duration_s: f64,
+}
+
+/// The move of a swinging patch from where it is to its trajectory's start, before the
+/// trajectory: the component along the target surface's normal first (over the first half),
+/// then the tangential one (second half), each a smoothstep, the rotation over the whole. A
+/// hand resting below a tilted board's plane thus rises to the plan's side of the plane, off
+/// the board's edge, before it moves over it; the straight line crossed the board (the
+/// hand-written example plan's swing starts 10 cm in front of the board, the arm's rest pose
+/// 12 cm behind its plane).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct PreMove {
+    slot: usize,
+    from: Isometry3<f64>,
+    to: Isometry3<f64>,
+    normal_world: Vector3<f64>,
+    start_s: f64,
+    duration_s: f64,
+}
+
+impl PreMove {
+    fn new(
+        slot: usize,
+        from: Isometry3<f64>,
+        to: Isometry3<f64>,
+        normal_world: Vector3<f64>,
+        max_velocity_mps: f64,
+        start_s: f64,
+    ) -> Self {
+        let d = to.translation.vector - from.translation.vector;
+        let along = normal_world.dot(&d).abs();
+        let across = (d - normal_world * normal_world.dot(&d)).norm();
+        // Each half at a peak speed of 1.5 × its mean: the mean 2/3 of the limit.
+        let half = |l: f64| 1.5 * l / max_velocity_mps.max(f64::MIN_POSITIVE);
+        let duration_s = (half(along) + half(across)).max(0.5);
+        Self {
+            slot,
+            from,
+            to,
+            normal_world,
+            start_s,
+            duration_s,
+        }
+    }
+
+    /// Goal pose, linear and angular feed-forward velocity (world) at `time_s`.
+    fn sample(&self, time_s: f64) -> (Isometry3<f64>, Vector3<f64>, Vector3<f64>) {
+        let t = self.duration_s;
+        let s = ((time_s - self.start_s) / t).clamp(0.0, 1.0);
+        let smooth = |u: f64| (3.0 * u * u - 2.0 * u * u * u, 6.0 * u - 6.0 * u * u);
+        let (sn, dsn) = smooth((2.0 * s).min(1.0));
+        let (st, dst) = smooth((2.0 * s - 1.0).max(0.0));
+        let (sr, dsr) = smooth(s);
+        let d = self.to.translation.vector - self.from.translation.vector;
+        let d_n = self.normal_world * self.normal_world.dot(&d);
+        let d_t = d - d_n;
+        let mut goal = self.from;
+        goal.translation.vector += d_n * sn + d_t * st;
+        let dr = (self.to.rotation * self.from.rotation.inverse()).scaled_axis();
+        goal.rotation = nalgebra::UnitQuaternion::from_scaled_axis(dr * sr) * self.from.rotation;
+        let moving = s < 1.0;
+        let v = if moving {
+            d_n * (2.0 * dsn / t) * f64::from(s < 0.5) + d_t * (2.0 * dst / t) * f64::from(s >= 0.5)
+        } else {
+            Vector3::zeros()
+        };
+        let w = if moving {
+            dr * (dsr / t)
+        } else {
+            Vector3::zeros()
+        };
+        (goal, v, w)
+    }
 }
 
 /// How long the state-entry offset of a trajectory takes to fade out, s: the time to cover
