@@ -1,0 +1,94 @@
+//! End-to-end tests of `executor run` on the rapier simulator: the hand-written example plan
+//! (`planner/src/plan/testdata/example.plan.json`, HRP-4) executed by the whole-body admittance
+//! controller, its log read back by `executor summary --json`.
+//!
+//! Each run simulates 15–18 s of physics (1 ms steps, 10 PGS sweeps) in about as much wall
+//! time with the workspace's optimised dev profile: no `--release` needed.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use scenario_tests::{binary, scratch_dir, stderr, stdout, workspace_root};
+
+const EXAMPLE: &str = "planner/src/plan/testdata/example.plan.json";
+const ROBOT: &str = "environments/robots/hrp4";
+
+fn executor(args: &[&str]) -> Output {
+    Command::new(binary("executor"))
+        .current_dir(workspace_root())
+        .args(args)
+        .output()
+        .expect("run executor")
+}
+
+/// Runs the example plan with `extra` arguments, returns the run's output and its summary.
+fn run_example(name: &str, extra: &[&str]) -> (Output, serde_json::Value) {
+    let dir = scratch_dir("executor_run", name);
+    let log = dir.join("run.mcap");
+    let log = log.to_str().expect("UTF-8 path");
+    let mut args = vec!["run", EXAMPLE, "--robot-model", ROBOT, "--log", log];
+    args.extend_from_slice(extra);
+    let o = executor(&args);
+    assert!(
+        Path::new(log).exists(),
+        "no log: {}{}",
+        stdout(&o),
+        stderr(&o)
+    );
+    let s = executor(&["summary", log, "--json"]);
+    // `summary` exits with the run's code: 0 completed, 1 failed or stopped.
+    assert!(matches!(s.status.code(), Some(0 | 1)), "{}", stderr(&s));
+    let v = serde_json::from_str(&stdout(&s)).expect("JSON summary");
+    (o, v)
+}
+
+fn state_result<'a>(v: &'a serde_json::Value, name: &str) -> &'a str {
+    v["states"]
+        .as_array()
+        .expect("states")
+        .iter()
+        .find(|s| s["name"] == name)
+        .and_then(|s| s["result"].as_str())
+        .unwrap_or_else(|| panic!("no state {name} in {v}"))
+}
+
+fn force_rms_n(v: &serde_json::Value, state: &str, contact: &str) -> f64 {
+    v["normal_force"]
+        .as_array()
+        .expect("normal_force")
+        .iter()
+        .find(|f| f["state"] == state && f["contact"] == contact)
+        .and_then(|f| f["rms_error_n"].as_f64())
+        .unwrap_or_else(|| panic!("no {state}/{contact} force row in {v}"))
+}
+
+#[test]
+fn the_right_hand_swings_to_the_board_lands_and_is_pressed_at_15_n() {
+    let (o, v) = run_example("nominal", &[]);
+    let out = stdout(&o);
+    // The swing starts 0.5 m from the plan's start (the arm's rest pose is behind the board's
+    // plane): it must reach the board without catching its edge and land at 10 N.
+    assert_eq!(state_result(&v, "stand"), "done", "{out}");
+    assert_eq!(state_result(&v, "right_hand_to_board"), "done", "{out}");
+    assert_eq!(state_result(&v, "press_right_hand"), "done", "{out}");
+    assert_eq!(state_result(&v, "right_hand_to_sliding"), "done", "{out}");
+    // The ramp to 15 N tracked by the normal admittance on the simulated F/T sensor.
+    let rms = force_rms_n(&v, "press_right_hand", "RightHandPad");
+    assert!(rms < 2.0, "press RMS {rms} N\n{out}");
+    assert_eq!(v["fall"]["fell"], false, "{out}");
+    assert!(v["fall"]["max_tilt_rad"].as_f64().unwrap() < 0.1, "{out}");
+}
+
+#[test]
+fn a_board_more_slippery_than_planned_ends_in_a_safety_stop_not_a_fall() {
+    // The plan assumes μ = 1 on the board; the simulator gets 0.3. The friction estimator must
+    // see it while wiping and the controller stop and hold: exit code 1, no fall.
+    let (o, v) = run_example("slippery", &["--friction", "board=0.3"]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}{}", stderr(&o));
+    assert_eq!(v["outcome"]["outcome"], "safety_stop", "{out}");
+    let reason = v["outcome"]["reason"].as_str().unwrap_or_default();
+    assert!(reason.contains("friction at RightHandPad"), "{reason}");
+    assert_eq!(v["outcome"]["state"], "wipe_circle", "{out}");
+    assert_eq!(v["fall"]["fell"], false, "{out}");
+}
