@@ -108,12 +108,15 @@ pub struct ControllerSettings {
     /// Safety: longest such wait, s.
     pub com_settle_timeout_s: f64,
     /// Normal-force admittance of the *held* (fixed, unregulated) contacts, m/s per N: their
-    /// patch is pushed along its normal at `K (f_n,measured − f_n,Chebyshev)` on top of the
-    /// hold, so the normal forces follow the Chebyshev QP's distribution (Kajita's foot force
+    /// patch is pushed along its normal at `K (e_i − ē)` on top of the hold, `e_i` its normal
+    /// force error (measured − Chebyshev), `ē` the mean over the held contacts touching, so the normal forces follow the Chebyshev QP's distribution (Kajita's foot force
     /// difference control, generalised to every fixed contact). Without it the split between
     /// the held contacts is whatever the position-controlled chain makes it: HRP-4's left foot
     /// on the μ = 0.25 slope carried 60–100 N instead of ~125 N and slid at the cone's edge.
-    /// 0 turns it off.
+    /// 0 turns it off, and is the default: that slip was mostly the simulator's creep (see
+    /// `SimOptions::pgs_iterations`); with it fixed the paper plan runs as far without this
+    /// term, while on the kinematic spring robot it tilts the body (wipe normal-force RMS
+    /// 0.10 → 0.55 N at 2e-4 m/s/N).
     pub held_force_admittance_mps_per_n: f64,
     /// Its speed bound, m/s.
     pub max_held_admittance_speed_mps: f64,
@@ -167,7 +170,7 @@ impl Default for ControllerSettings {
             com_reference_speed_mps: 0.05,
             com_settle_tolerance_m: 0.005,
             com_settle_timeout_s: 5.0,
-            held_force_admittance_mps_per_n: 0.0002,
+            held_force_admittance_mps_per_n: 0.0,
             max_held_admittance_speed_mps: 0.01,
             admittance_force_scale_n: 20.0,
         }

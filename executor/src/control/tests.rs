@@ -358,8 +358,10 @@ fn a_surface_more_slippery_than_planned_ends_in_a_safety_stop_and_a_hold() {
             planned,
         }) => {
             assert_eq!(contact, "RightHandPad");
+            // The filter starts from the plan's μ = 1 and falls towards the board's 0.6: the
+            // stop comes as it crosses 1 − 15 % (`friction_safety_fraction`).
             assert!(
-                (estimated - 0.6).abs() < 0.05 && *planned == 1.0,
+                *estimated < 0.85 && *estimated > 0.6 && *planned == 1.0,
                 "{estimated}"
             );
         }
@@ -547,24 +549,33 @@ fn measured_patch_forces_are_the_springs_and_a_tilted_imu_stops_the_motion() {
 }
 
 #[test]
-fn a_board_closer_than_planned_is_hit_and_the_force_bound_stops_the_motion() {
-    // The board is 3 cm nearer than the plan says: the swing (no admittance yet) runs into it
-    // and the hand's normal force passes the plan's 100 N bound (+ tolerance).
+fn a_board_closer_than_planned_is_met_by_the_guarded_approach_within_its_force_bound() {
+    // The board is 3 cm nearer than the plan says. The hand first moves to its swing's start
+    // (10 cm in front of the planned board), then follows the plan's slow final approach: it
+    // meets the board early, the 10 N completion ends the swing, and the force never comes
+    // near the plan's 100 N bound; the admittance then regulates the nearer board as planned.
+    // (Before the pre-move, the entry offset faded over the whole swing and the hand hit the
+    // board fast enough to pass the bound; the force-bound stop itself is tested with a
+    // silent sensor below.)
     let plan = example_plan();
     let mut surface = board(&plan, 1.0, 2e4);
     let normal = surface.pose_world_surface.rotation * nalgebra::Vector3::z();
     surface.pose_world_surface.translation.vector += normal * 0.03;
     let mut robot = robot_for(&plan, vec![surface]);
     let (summary, outputs) = run_collect(&mut robot, plan, ControllerSettings::default());
-    match &summary.status {
-        CycleStatus::SafetyStop(StopReason::ForceOutOfBounds { contact, detail }) => {
-            assert_eq!(contact, "RightHandPad");
-            assert!(detail.contains("100"), "{detail}");
-        }
-        other => panic!("{other:?}"),
-    }
-    let stop = outputs.iter().position(|o| o.status.is_final()).unwrap();
-    assert_eq!(outputs[stop].state_name, "right_hand_to_board");
+    assert!(
+        matches!(summary.status, CycleStatus::Completed),
+        "{:?}",
+        summary.status
+    );
+    let peak = outputs
+        .iter()
+        .filter(|o| o.state_name == "right_hand_to_board")
+        .flat_map(|o| o.contacts.iter())
+        .filter(|c| c.name == "RightHandPad")
+        .filter_map(|c| c.measured_force_local_n.map(|f| f.z))
+        .fold(0.0, f64::max);
+    assert!(peak > 1.0 && peak < 30.0, "peak landing force {peak} N");
 }
 
 #[test]
