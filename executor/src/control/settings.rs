@@ -120,11 +120,13 @@ pub struct ControllerSettings {
     pub held_force_admittance_mps_per_n: f64,
     /// Its speed bound, m/s.
     pub max_held_admittance_speed_mps: f64,
-    /// Force scale of the regulated normal admittance, N: a contact regulated to a target
+    /// Force scale of the regulated normal admittance, N (default 30): a contact regulated to a target
     /// `f_d` larger than this uses the gain `force_admittance_mps_per_n · scale / f_d`, i.e.
     /// it acts on the relative force error. The loop gain is the admittance times the contact's
     /// stiffness, and a foot loaded through the legs with ~120 N is far stiffer than an arm
-    /// pressing 10–15 N: at the hands' gain the loaded slope foot oscillated ±30 N.
+    /// pressing 10–15 N: at the hands' gain the loaded slope foot oscillated ±30 N; at a 20 N
+    /// scale its unloading to 32 N converged too slowly for the plan's ±1 N in 1 s, at 30 N it
+    /// makes it (paper plan, shuffle forward).
     pub admittance_force_scale_n: f64,
 }
 
@@ -172,7 +174,7 @@ impl Default for ControllerSettings {
             com_settle_timeout_s: 5.0,
             held_force_admittance_mps_per_n: 0.0,
             max_held_admittance_speed_mps: 0.01,
-            admittance_force_scale_n: 20.0,
+            admittance_force_scale_n: 30.0,
         }
     }
 }
