@@ -68,6 +68,9 @@ pub struct Controller {
     safety: SafetyMonitor,
     friction: Vec<Option<FrictionEstimator>>,
     friction_gamma: f64,
+    /// Per surface slot: the patch position (world) at the last cycle, and the low-passed speed
+    /// of the patch along its plan's contact plane, m/s (the friction estimator's slip gate).
+    patch_motion: Vec<PatchMotion>,
     measured: Vec<Option<PatchWrench>>,
     targets: JointTargets,
     started: bool,
@@ -82,6 +85,9 @@ pub struct Controller {
     /// Per surface slot: the offset `(position, rotation vector, duration)` between the patch
     /// and its trajectory's start when the state began, faded out over the trajectory.
     offsets: Vec<Option<EntryOffset>>,
+    /// A swing whose start is too far from its planned start to blend in: the patch first
+    /// moves there (the state's clock held), then the plan's trajectory runs unmodified.
+    pre_move: Option<PreMove>,
     /// Per surface slot: the pose a free limb (no contact in the state) holds, taken when the
     /// state began.
     free_hold: Vec<Option<Isometry3<f64>>>,
@@ -231,6 +237,7 @@ impl Controller {
             safety: SafetyMonitor::new(n_surfaces),
             friction: vec![None; n_surfaces],
             friction_gamma,
+            patch_motion: vec![PatchMotion::default(); n_surfaces],
             measured: vec![None; n_surfaces],
             targets: JointTargets {
                 positions_rad: vec![0.0; joints.len()],
@@ -245,6 +252,7 @@ impl Controller {
             balance_inputs: Vec::with_capacity(n_surfaces),
             desired: Vec::with_capacity(n_surfaces),
             offsets: vec![None; n_surfaces],
+            pre_move: None,
             free_hold: vec![None; n_surfaces],
             normal_ref_m: vec![None; n_surfaces],
             entered: None,
@@ -337,7 +345,9 @@ impl Controller {
             }
         }
 
-        // 1. Estimator, anchored on the held contacts of the current state.
+        // 1. Estimator, anchored on the held contacts of the current state, and on the contacts
+        //    it removes while the CoM is still moving over the remaining ones (they are still
+        //    on the ground, held in place).
         let state_index = self.fsm.current_index();
         self.anchors.clear();
         {
@@ -349,6 +359,16 @@ impl Controller {
                         patch_frame: self.surfaces[self.slots[state_index][k]].frame,
                         pose_world_patch: c.pose_world_surface(),
                     });
+                }
+            }
+            if self.settling_since.is_some() && self.entered == Some(state_index) {
+                for c in self.fsm.removed() {
+                    if let Some(s) = self.surfaces.iter().find(|s| s.name == c.name) {
+                        self.anchors.push(Anchor {
+                            patch_frame: s.frame,
+                            pose_world_patch: c.pose_world_surface(),
+                        });
+                    }
                 }
             }
         }
@@ -385,7 +405,6 @@ impl Controller {
         }
         let fsm_status = self.fsm.status().clone();
         let state_index = self.fsm.current_index();
-        let t_state = self.fsm.time_in_state_s(time);
         if status_before == FsmStatus::Running && state_index != self.output.state_index {
             for slot in 0..self.surfaces.len() {
                 self.safety.reset_slot(slot);
@@ -413,16 +432,42 @@ impl Controller {
                 let start = sample_trajectory(tr, 0.0).pose_world_patch;
                 let actual = self.estimator.data().pose_world_frame[self.surfaces[slot].frame.0];
                 let duration = tr.waypoints.last().map_or(0.0, |w| w.time_s);
-                if duration > 0.0 {
+                let position_world_m = actual.translation.vector - start.translation.vector;
+                let blend_s = entry_blend_s(
+                    position_world_m.norm(),
+                    tr.limits.max_velocity_mps,
+                    duration,
+                );
+                let blend_needed = 1.5 * position_world_m.norm()
+                    / tr.limits.max_velocity_mps.max(f64::MIN_POSITIVE);
+                if self.fsm.is_added(k) && duration > 0.0 && blend_needed > blend_s {
+                    let target = &state.contacts[k];
+                    self.pre_move = Some(PreMove::new(
+                        slot,
+                        actual,
+                        start,
+                        target.pose_world_surface().rotation * Vector3::z(),
+                        tr.limits.max_velocity_mps,
+                        time,
+                    ));
+                } else if duration > 0.0 {
                     self.offsets[slot] = Some(EntryOffset {
-                        position_world_m: actual.translation.vector - start.translation.vector,
+                        position_world_m,
                         rotation_world_rad: (actual.rotation * start.rotation.inverse())
                             .scaled_axis(),
-                        duration_s: duration,
+                        duration_s: blend_s,
                     });
                 }
             }
         }
+        if let Some(pm) = &self.pre_move {
+            if self.entered != Some(state_index) || time - pm.start_s >= pm.duration_s {
+                self.pre_move = None;
+            } else {
+                self.fsm.hold_clock(time);
+            }
+        }
+        let t_state = self.fsm.time_in_state_s(time);
         let t2 = Instant::now();
 
         // 3. Friction estimation (eq. 40–42) on the sliding contacts, from their own sensor.
@@ -432,7 +477,7 @@ impl Controller {
             if c.mode != PlanContactMode::Sliding || self.fsm.is_added(k) {
                 continue;
             }
-            let speed = self
+            let planned_speed = self
                 .fsm
                 .trajectory(&c.name)
                 .map(|tr| {
@@ -442,6 +487,18 @@ impl Controller {
                     (v - n * n.dot(&v)).norm()
                 })
                 .unwrap_or(0.0);
+            // Eq. (40) holds while the patch *slips*: a commanded slide whose patch still
+            // sticks (the tangential force building up towards μ f_n, as at the start of
+            // every slide) measures less than μ. The slip is the patch's measured motion in
+            // its plane (estimated kinematics, low-passed over PATCH_SPEED_TAU_S).
+            let position = self.estimator.data().pose_world_frame[self.surfaces[slot].frame.0]
+                .translation
+                .vector;
+            let normal = c.pose_world_surface().rotation * Vector3::z();
+            let measured_speed =
+                self.patch_motion[slot].update(time, &position, &normal, PATCH_SPEED_TAU_S);
+            let min_speed = self.settings.friction_min_speed_mps;
+            let slipping = planned_speed > min_speed && measured_speed > min_speed;
             let est = self.friction[slot].get_or_insert_with(|| {
                 FrictionEstimator::new(
                     c.friction,
@@ -451,10 +508,7 @@ impl Controller {
                 )
             });
             if let Some(w) = self.measured[slot] {
-                est.update(
-                    &w.force_local_n,
-                    speed > self.settings.friction_min_speed_mps,
-                );
+                est.update(&w.force_local_n, slipping);
             }
         }
 
@@ -637,8 +691,10 @@ impl Controller {
                 .fsm
                 .trajectory(&c.name)
                 .map(|tr| sample_trajectory(tr, t_state));
-            let (goal, v_ff, w_ff) = match (role, sample) {
-                (ContactRole::Swing | ContactRole::Sliding, Some(sm)) => {
+            let pre_move = self.pre_move.as_ref().filter(|p| p.slot == slot);
+            let (goal, v_ff, w_ff) = match (role, sample, pre_move) {
+                (ContactRole::Swing, _, Some(pm)) => pm.sample(time),
+                (ContactRole::Swing | ContactRole::Sliding, Some(sm), _) => {
                     blend(sm, self.offsets[slot], t_state)
                 }
                 _ => (c.pose_world_surface(), Vector3::zeros(), Vector3::zeros()),
@@ -671,10 +727,28 @@ impl Controller {
                     .cap_magnitude(s.max_tracking_angular_speed_radps);
             if role == ContactRole::Held {
                 let g = s.fixed_contact_gain_per_s;
+                // Normal-force admittance on the held contact (settings
+                // `held_force_admittance_mps_per_n`), once it touches: the patch cannot move
+                // into the surface, so the push integrates into the joint targets and the
+                // servos press harder, until the measured normal force is the Chebyshev QP's.
+                let push =
+                    match measured.filter(|w| in_balance && w.force_local_n.z > TOUCH_FORCE_N) {
+                        Some(w) => {
+                            let normal = c.pose_world_surface().rotation * Vector3::z();
+                            normal
+                                * admittance::normal_velocity_mps(
+                                    s.held_force_admittance_mps_per_n,
+                                    f_des.z,
+                                    w.force_local_n.z,
+                                    s.max_held_admittance_speed_mps,
+                                )
+                        }
+                        None => Vector3::zeros(),
+                    };
                 let rhs = [
-                    g * e_pos.x,
-                    g * e_pos.y,
-                    g * e_pos.z,
+                    g * e_pos.x + push.x,
+                    g * e_pos.y + push.y,
+                    g * e_pos.z + push.z,
                     g * e_rot.x,
                     g * e_rot.y,
                     g * e_rot.z,
@@ -692,14 +766,21 @@ impl Controller {
                     // Normal admittance along the patch z, tracked through its integrating
                     // reference height; CoP admittance once touching (`admittance`).
                     let f_n = measured.map_or(0.0, |w| w.force_local_n.z);
+                    let gain = s.force_admittance_mps_per_n
+                        * (s.admittance_force_scale_n / f_target.abs()).min(1.0);
                     let v_adm = admittance::normal_velocity_mps(
-                        s.force_admittance_mps_per_n,
+                        gain,
                         f_target,
                         f_n,
                         s.max_admittance_speed_mps,
                     );
-                    let normal = goal.rotation * Vector3::z();
-                    let height = normal.dot(&(pose.translation.vector - goal.translation.vector));
+                    // The height is measured from the plan's contact plane, not from the
+                    // (moving) goal: the reference integrates the admittance in a fixed frame,
+                    // so the fading state-entry offset of a sliding contact, which holds the
+                    // estimation error along the normal, does not pull the patch off.
+                    let plane = c.pose_world_surface();
+                    let normal = plane.rotation * Vector3::z();
+                    let height = normal.dot(&(pose.translation.vector - plane.translation.vector));
                     // The local z row: the patch normal is the goal's to within the tilt.
                     target[2] = admittance::track_reference_height(
                         &mut self.normal_ref_m[slot],
@@ -749,7 +830,11 @@ impl Controller {
                 },
             );
         }
-        // Released contacts lift off along their normal over the first half of the state.
+        // Released contacts stay held where they are while the CoM moves over the remaining
+        // contacts (the weight leaves them through the CoM's motion, not by pulling the limb
+        // away: lifting a loaded foot at once drops the robot onto the other one), then lift
+        // off along their normal over the first half of the state.
+        let settling = self.settling_since.is_some();
         for c in self.fsm.removed() {
             let Some(slot) = self.surfaces.iter().position(|s| s.name == c.name) else {
                 continue;
@@ -757,6 +842,42 @@ impl Controller {
             let frame = self.surfaces[slot].frame;
             let pose = self.estimator.data().pose_world_frame[frame.0];
             let start = c.pose_world_surface();
+            if settling {
+                frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
+                let g = s.fixed_contact_gain_per_s;
+                let e_pos = start.translation.vector - pose.translation.vector;
+                let e_rot = (start.rotation * pose.rotation.inverse()).scaled_axis();
+                let rhs = [
+                    g * e_pos.x,
+                    g * e_pos.y,
+                    g * e_pos.z,
+                    g * e_rot.x,
+                    g * e_rot.y,
+                    g * e_rot.z,
+                ];
+                self.wbc.add_equality_rows(&self.jac, &rhs);
+                let measured = self.measured[slot];
+                put_report(
+                    &mut self.output.contacts,
+                    &mut n_reports,
+                    &c.name,
+                    ContactReport {
+                        name: String::new(),
+                        role: ContactRole::Released,
+                        in_balance: false,
+                        desired_force_local_n: Vector3::zeros(),
+                        desired_torque_local_nm: Vector3::zeros(),
+                        measured_force_local_n: measured.map(|w| w.force_local_n),
+                        measured_torque_local_nm: measured.map(|w| w.torque_local_nm),
+                        normal_force_target_n: None,
+                        friction_estimate: None,
+                        friction_plan: c.friction,
+                        patch_position_desired_world_m: start.translation.vector,
+                        patch_position_actual_world_m: pose.translation.vector,
+                    },
+                );
+                continue;
+            }
             let normal = start.rotation * Vector3::z();
             let half = 0.5 * state.duration_s;
             let s_lift = (t_state / half).min(1.0);
@@ -1033,18 +1154,143 @@ impl Controller {
     }
 }
 
+/// Time constant of the low-pass on a sliding patch's measured speed, s: 10 cycles, enough
+/// to keep a 0.1 mm jitter of the estimated patch position (2 cm/s over one 5 ms cycle)
+/// below the 5 mm/s slip threshold.
+const PATCH_SPEED_TAU_S: f64 = 0.05;
+
+/// The measured in-plane speed of a patch: finite differences of its estimated position,
+/// low-passed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct PatchMotion {
+    last: Option<(f64, Vector3<f64>)>,
+    speed_mps: f64,
+}
+
+impl PatchMotion {
+    /// One sample at `time_s`; returns the filtered speed along the plane of `normal`.
+    fn update(
+        &mut self,
+        time_s: f64,
+        position_world_m: &Vector3<f64>,
+        normal: &Vector3<f64>,
+        tau_s: f64,
+    ) -> f64 {
+        if let Some((t, p)) = self.last {
+            let dt = time_s - t;
+            if dt > 0.0 {
+                let d = position_world_m - p;
+                let raw = (d - normal * normal.dot(&d)).norm() / dt;
+                let a = (-dt / tau_s).exp();
+                self.speed_mps = a * self.speed_mps + (1.0 - a) * raw;
+            }
+        }
+        self.last = Some((time_s, *position_world_m));
+        self.speed_mps
+    }
+}
+
 /// Where a patch was, relative to its trajectory's start, when the state began.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct EntryOffset {
     position_world_m: Vector3<f64>,
     /// Rotation vector of `R_actual R_startᵀ`, world axes.
     rotation_world_rad: Vector3<f64>,
-    /// Duration of the trajectory the offset fades over, s.
+    /// Time the offset fades over from the trajectory's start, s.
     duration_s: f64,
 }
 
+/// The move of a swinging patch from where it is to its trajectory's start, before the
+/// trajectory: the component along the target surface's normal first (over the first half),
+/// then the tangential one (second half), each a smoothstep, the rotation over the whole. A
+/// hand resting below a tilted board's plane thus rises to the plan's side of the plane, off
+/// the board's edge, before it moves over it; the straight line crossed the board (the
+/// hand-written example plan's swing starts 10 cm in front of the board, the arm's rest pose
+/// 12 cm behind its plane).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct PreMove {
+    slot: usize,
+    from: Isometry3<f64>,
+    to: Isometry3<f64>,
+    normal_world: Vector3<f64>,
+    start_s: f64,
+    duration_s: f64,
+}
+
+impl PreMove {
+    fn new(
+        slot: usize,
+        from: Isometry3<f64>,
+        to: Isometry3<f64>,
+        normal_world: Vector3<f64>,
+        max_velocity_mps: f64,
+        start_s: f64,
+    ) -> Self {
+        let d = to.translation.vector - from.translation.vector;
+        let along = normal_world.dot(&d).abs();
+        let across = (d - normal_world * normal_world.dot(&d)).norm();
+        // Each half at a peak speed of 1.5 × its mean: the mean 2/3 of the limit.
+        let half = |l: f64| 1.5 * l / max_velocity_mps.max(f64::MIN_POSITIVE);
+        let duration_s = (half(along) + half(across)).max(0.5);
+        Self {
+            slot,
+            from,
+            to,
+            normal_world,
+            start_s,
+            duration_s,
+        }
+    }
+
+    /// Goal pose, linear and angular feed-forward velocity (world) at `time_s`.
+    fn sample(&self, time_s: f64) -> (Isometry3<f64>, Vector3<f64>, Vector3<f64>) {
+        let t = self.duration_s;
+        let s = ((time_s - self.start_s) / t).clamp(0.0, 1.0);
+        let smooth = |u: f64| (3.0 * u * u - 2.0 * u * u * u, 6.0 * u - 6.0 * u * u);
+        let (sn, dsn) = smooth((2.0 * s).min(1.0));
+        let (st, dst) = smooth((2.0 * s - 1.0).max(0.0));
+        let (sr, dsr) = smooth(s);
+        let d = self.to.translation.vector - self.from.translation.vector;
+        let d_n = self.normal_world * self.normal_world.dot(&d);
+        let d_t = d - d_n;
+        let mut goal = self.from;
+        goal.translation.vector += d_n * sn + d_t * st;
+        let dr = (self.to.rotation * self.from.rotation.inverse()).scaled_axis();
+        goal.rotation = nalgebra::UnitQuaternion::from_scaled_axis(dr * sr) * self.from.rotation;
+        let moving = s < 1.0;
+        let v = if moving {
+            d_n * (2.0 * dsn / t) * f64::from(s < 0.5) + d_t * (2.0 * dst / t) * f64::from(s >= 0.5)
+        } else {
+            Vector3::zeros()
+        };
+        let w = if moving {
+            dr * (dsr / t)
+        } else {
+            Vector3::zeros()
+        };
+        (goal, v, w)
+    }
+}
+
+/// How long the state-entry offset of a trajectory takes to fade out, s: the time to cover
+/// it at 2/3 of the trajectory's speed limit (the smoothstep's peak rate is 1.5 × the mean),
+/// at least 0.5 s, and at most the first third of the trajectory. The offset must be gone
+/// early: the plan's path is collision-checked, the path bent by the offset is not, and a
+/// swing ends at its target surface, so a path still bent when it reaches the surface can
+/// meet it from the wrong side (the right hand caught the board's edge that way, its
+/// sensor reading −100 N along the pad normal).
+fn entry_blend_s(offset_m: f64, max_velocity_mps: f64, duration_s: f64) -> f64 {
+    let cover = if max_velocity_mps > 0.0 {
+        1.5 * offset_m / max_velocity_mps
+    } else {
+        duration_s
+    };
+    let third = duration_s / 3.0;
+    cover.max(0.5).min(third).min(duration_s)
+}
+
 /// A trajectory sample with the state-entry offset faded out: `goal = traj(t) + (1 − σ) Δ`,
-/// `σ(u) = 3u² − 2u³` over the trajectory's duration, so the motion starts where the patch was
+/// `σ(u) = 3u² − 2u³` over the blend time ([`entry_blend_s`]), so the motion starts where the patch was
 /// and ends where the plan puts it; the feed-forward includes `−σ' Δ / T`.
 fn blend(
     sample: super::fsm::TrajectorySample,

@@ -71,6 +71,9 @@ pub struct ControllerSettings {
     /// reference controller's τ ≈ 5 s).
     pub friction_time_constant_s: f64,
     /// Start the friction filter from its first valid measurement instead of the plan's μ.
+    /// Off by default: the first measurements of a slide come while the patch still partly
+    /// sticks (its tangential force short of μ f_n), and a seed from them sat 25 % below the
+    /// board's μ = 1 on the simulated HRP-4, tripping the friction safety.
     pub friction_seed_with_first_measurement: bool,
     /// Safety: a sliding contact's friction estimate more than this fraction below the plan's μ
     /// (after `friction_min_samples` valid measurements) stops the motion.
@@ -104,6 +107,27 @@ pub struct ControllerSettings {
     pub com_settle_tolerance_m: f64,
     /// Safety: longest such wait, s.
     pub com_settle_timeout_s: f64,
+    /// Normal-force admittance of the *held* (fixed, unregulated) contacts, m/s per N: their
+    /// patch is pushed along its normal at `K (e_i − ē)` on top of the hold, `e_i` its normal
+    /// force error (measured − Chebyshev), `ē` the mean over the held contacts touching, so the normal forces follow the Chebyshev QP's distribution (Kajita's foot force
+    /// difference control, generalised to every fixed contact). Without it the split between
+    /// the held contacts is whatever the position-controlled chain makes it: HRP-4's left foot
+    /// on the μ = 0.25 slope carried 60–100 N instead of ~125 N and slid at the cone's edge.
+    /// 0 turns it off, and is the default: that slip was mostly the simulator's creep (see
+    /// `SimOptions::pgs_iterations`); with it fixed the paper plan runs as far without this
+    /// term, while on the kinematic spring robot it tilts the body (wipe normal-force RMS
+    /// 0.10 → 0.55 N at 2e-4 m/s/N).
+    pub held_force_admittance_mps_per_n: f64,
+    /// Its speed bound, m/s.
+    pub max_held_admittance_speed_mps: f64,
+    /// Force scale of the regulated normal admittance, N (default 30): a contact regulated to a target
+    /// `f_d` larger than this uses the gain `force_admittance_mps_per_n · scale / f_d`, i.e.
+    /// it acts on the relative force error. The loop gain is the admittance times the contact's
+    /// stiffness, and a foot loaded through the legs with ~120 N is far stiffer than an arm
+    /// pressing 10–15 N: at the hands' gain the loaded slope foot oscillated ±30 N; at a 20 N
+    /// scale its unloading to 32 N converged too slowly for the plan's ±1 N in 1 s, at 30 N it
+    /// makes it (paper plan, shuffle forward).
+    pub admittance_force_scale_n: f64,
 }
 
 impl Default for ControllerSettings {
@@ -133,7 +157,7 @@ impl Default for ControllerSettings {
             friction_min_normal_force_n: 0.5,
             friction_min_speed_mps: 0.005,
             friction_time_constant_s: 1.0,
-            friction_seed_with_first_measurement: true,
+            friction_seed_with_first_measurement: false,
             friction_safety_fraction: 0.15,
             friction_min_samples: 100,
             force_error_margin_n: 10.0,
@@ -148,6 +172,9 @@ impl Default for ControllerSettings {
             com_reference_speed_mps: 0.05,
             com_settle_tolerance_m: 0.005,
             com_settle_timeout_s: 5.0,
+            held_force_admittance_mps_per_n: 0.0,
+            max_held_admittance_speed_mps: 0.01,
+            admittance_force_scale_n: 30.0,
         }
     }
 }
@@ -205,6 +232,11 @@ impl ControllerSettings {
                 self.max_fixed_contact_residual_m,
             ),
             ("max_com_error_m", self.max_com_error_m),
+            (
+                "max_held_admittance_speed_mps",
+                self.max_held_admittance_speed_mps,
+            ),
+            ("admittance_force_scale_n", self.admittance_force_scale_n),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -224,6 +256,10 @@ impl ControllerSettings {
             ("force_error_duration_s", self.force_error_duration_s),
             ("fall_duration_s", self.fall_duration_s),
             ("release_lift_m", self.release_lift_m),
+            (
+                "held_force_admittance_mps_per_n",
+                self.held_force_admittance_mps_per_n,
+            ),
         ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
