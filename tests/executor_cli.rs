@@ -238,7 +238,7 @@ fn ctrl_c_stops_a_run_cleanly_with_a_readable_log() {
     // whose running state is marked failed with the interruption.
     let dir = scratch_dir("executor_cli", "ctrl-c");
     let log = dir.join("interrupted.mcap");
-    let mut child = Command::new(binary("executor"))
+    let child = Command::new(binary("executor"))
         .current_dir(workspace_root())
         .args([
             "run",
