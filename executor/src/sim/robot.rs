@@ -33,7 +33,7 @@
 
 use nalgebra::{DVector, Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use planner::robot::configuration::{base_pose, set_base_pose};
-use planner::robot::model::{FrameKind, Geometry};
+use planner::robot::model::FrameKind;
 use planner::robot::{crba, forward_kinematics, JointType, LoadedRobot, RobotData, RobotModel};
 use rapier3d::dynamics::{
     GenericJointBuilder, JointAxesMask, JointAxis, MotorModel, MultibodyJointHandle,
@@ -147,31 +147,6 @@ fn model_error(element: impl Into<String>, problem: impl Into<String>) -> SimErr
     }
 }
 
-/// The robot's model geometry as one of the shapes the environment builder knows.
-fn shape_kind(geometry: &Geometry) -> Option<ShapeKind> {
-    Some(match geometry {
-        Geometry::Box { half_extents_m } => ShapeKind::Box {
-            half_extents_m: *half_extents_m,
-        },
-        Geometry::Cylinder { radius_m, length_m } => ShapeKind::Cylinder {
-            radius_m: *radius_m,
-            length_m: *length_m,
-        },
-        Geometry::Sphere { radius_m } => ShapeKind::Sphere {
-            radius_m: *radius_m,
-        },
-        Geometry::Capsule { radius_m, length_m } => ShapeKind::Capsule {
-            radius_m: *radius_m,
-            length_m: *length_m,
-        },
-        Geometry::ConvexHull { vertices_m, .. } => ShapeKind::ConvexPolyhedron {
-            points_m: vertices_m.clone(),
-        },
-        // A mesh the loader could not read has no shape (its warning was given at load time).
-        Geometry::Mesh { .. } => return None,
-    })
-}
-
 /// Mass, centre of mass and inertia about it of a model body, from its spatial inertia.
 fn mass_properties(model: &RobotModel, body: usize) -> Result<MassProperties, SimError> {
     let b = &model.bodies()[body];
@@ -282,7 +257,7 @@ impl SimRobot {
                     .ccd_enabled(false),
             );
             for (k, shape) in b.collisions.iter().enumerate() {
-                let Some(kind) = shape_kind(&shape.geometry) else {
+                let Some(kind) = ShapeKind::from_geometry(&shape.geometry) else {
                     continue;
                 };
                 let (builder, pose_shape_rapier) = shape_collider(&kind).map_err(|problem| {

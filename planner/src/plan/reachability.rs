@@ -8,7 +8,8 @@ use super::load::LoadedPlan;
 use super::state::PlanState;
 use super::validate::StanceCheck;
 use crate::ik::{
-    seed_configuration, ContactTarget, IkSettings, IkStatus, IkTargets, TargetMode, WholeBodyIk,
+    seed_configuration, ContactTarget, IkResult, IkSettings, IkStatus, IkTargets, TargetMode,
+    WholeBodyIk,
 };
 use crate::robot::collision::{Environment, RobotCollision};
 use crate::robot::{LoadedRobot, RobotData};
@@ -39,8 +40,10 @@ impl<'a> IkReachability<'a> {
     }
 }
 
-impl StanceCheck for IkReachability<'_> {
-    fn check(&mut self, _plan: &LoadedPlan, state: &PlanState) -> Result<String, String> {
+impl IkReachability<'_> {
+    /// The whole-body configuration of `state`'s end-of-state stance (its contact poses and CoM
+    /// target), or why the IK cannot reach it.
+    pub fn configuration(&mut self, state: &PlanState) -> Result<IkResult, String> {
         let model = &self.robot.model;
         let targets = IkTargets {
             contacts: state
@@ -72,12 +75,8 @@ impl StanceCheck for IkReachability<'_> {
                 &posture,
             )
             .map_err(|e| format!("the IK cannot use this stance: {e}"))?;
-        match result.status {
-            IkStatus::Reached => Ok(format!(
-                "reached in {} iterations (CoM {:.2} mm from its target)",
-                result.iterations,
-                result.com_error_m * 1e3
-            )),
+        match &result.status {
+            IkStatus::Reached => Ok(result),
             IkStatus::Unreachable(short) => Err(format!(
                 "unreachable: {}",
                 short
@@ -89,5 +88,16 @@ impl StanceCheck for IkReachability<'_> {
             IkStatus::Colliding(pair) => Err(format!("colliding: {pair}")),
             IkStatus::SolverFailed(s) => Err(format!("the IK's QP solver failed ({s:?})")),
         }
+    }
+}
+
+impl StanceCheck for IkReachability<'_> {
+    fn check(&mut self, _plan: &LoadedPlan, state: &PlanState) -> Result<String, String> {
+        let result = self.configuration(state)?;
+        Ok(format!(
+            "reached in {} iterations (CoM {:.2} mm from its target)",
+            result.iterations,
+            result.com_error_m * 1e3
+        ))
     }
 }

@@ -95,33 +95,18 @@ impl RobotCollision {
         let mut warnings = Vec::new();
         for (b, body) in model.bodies().iter().enumerate() {
             for c in &body.collisions {
-                let kind = match &c.geometry {
-                    Geometry::Box { half_extents_m } => ShapeKind::Box {
-                        half_extents_m: *half_extents_m,
-                    },
-                    Geometry::Cylinder { radius_m, length_m } => ShapeKind::Cylinder {
-                        radius_m: *radius_m,
-                        length_m: *length_m,
-                    },
-                    Geometry::Sphere { radius_m } => ShapeKind::Sphere {
-                        radius_m: *radius_m,
-                    },
-                    Geometry::Capsule { radius_m, length_m } => ShapeKind::Capsule {
-                        radius_m: *radius_m,
-                        length_m: *length_m,
-                    },
-                    Geometry::ConvexHull { vertices_m, .. } => ShapeKind::ConvexPolyhedron {
-                        points_m: vertices_m.clone(),
-                    },
-                    Geometry::Mesh { path, .. } => {
-                        warnings.push(LoadWarning::new(
-                            format!("link `{}`", c.link),
-                            format!(
-                                "collision mesh `{path}` was not converted (see the loader's warning): the link has no collision shape from it"
-                            ),
-                        ));
-                        continue;
-                    }
+                let Some(kind) = ShapeKind::from_geometry(&c.geometry) else {
+                    let path = match &c.geometry {
+                        Geometry::Mesh { path, .. } => path.as_str(),
+                        _ => "",
+                    };
+                    warnings.push(LoadWarning::new(
+                        format!("link `{}`", c.link),
+                        format!(
+                            "collision mesh `{path}` was not converted (see the loader's warning): the link has no collision shape from it"
+                        ),
+                    ));
+                    continue;
                 };
                 match CollisionGeometry::new(kind) {
                     Ok(geometry) => shapes.push(RobotShape {

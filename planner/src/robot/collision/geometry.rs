@@ -35,6 +35,34 @@ pub enum ShapeKind {
     },
 }
 
+impl ShapeKind {
+    /// The shape of a model's collision geometry; `None` for a mesh the loader could not turn
+    /// into a convex hull (its warning was given at load time).
+    pub fn from_geometry(geometry: &crate::robot::model::Geometry) -> Option<ShapeKind> {
+        use crate::robot::model::Geometry;
+        Some(match geometry {
+            Geometry::Box { half_extents_m } => ShapeKind::Box {
+                half_extents_m: *half_extents_m,
+            },
+            Geometry::Cylinder { radius_m, length_m } => ShapeKind::Cylinder {
+                radius_m: *radius_m,
+                length_m: *length_m,
+            },
+            Geometry::Sphere { radius_m } => ShapeKind::Sphere {
+                radius_m: *radius_m,
+            },
+            Geometry::Capsule { radius_m, length_m } => ShapeKind::Capsule {
+                radius_m: *radius_m,
+                length_m: *length_m,
+            },
+            Geometry::ConvexHull { vertices_m, .. } => ShapeKind::ConvexPolyhedron {
+                points_m: vertices_m.clone(),
+            },
+            Geometry::Mesh { .. } => return None,
+        })
+    }
+}
+
 /// A convex shape ready for parry's queries.
 #[derive(Clone)]
 pub struct CollisionGeometry {
