@@ -98,6 +98,70 @@ fn the_narrow_corridor_is_planned_by_sliding_the_feet() {
 }
 
 #[test]
+fn the_steep_slope_needs_the_handrail_and_the_planner_adds_it() {
+    let dir = scratch_dir("plan_cli", "steep");
+    let out = dir.join("steep-slope.plan.json");
+    let o = planner(&[
+        "plan",
+        "environments/scenarios/steep-slope.scenario.json",
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code(&o), 0, "{}\n{}", stdout(&o), stderr(&o));
+    let v = planner(&["validate", out.to_str().unwrap()]);
+    assert_eq!(code(&v), 0, "{}", stdout(&v));
+    let planned = std::fs::read(&out).unwrap();
+    let committed = std::fs::read(workspace_root().join("plans/steep-slope.plan.json")).unwrap();
+    assert!(
+        planned == committed,
+        "differs from plans/steep-slope.plan.json"
+    );
+    // The goal asks only for the feet; the plan ends with both on the ramp and the hand on the
+    // rail, which the search added by itself.
+    let plan: Value = serde_json::from_slice(&planned).unwrap();
+    let last = plan["states"].as_array().unwrap().last().unwrap().clone();
+    let on = |name: &str| {
+        last["contacts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == name)
+            .map(|c| c["surface"].as_str().unwrap().to_owned())
+    };
+    assert_eq!(on("LeftFoot").as_deref(), Some("ramp"));
+    assert_eq!(on("RightFoot").as_deref(), Some("ramp"));
+    assert_eq!(on("RightHandPad").as_deref(), Some("handrail"));
+    // Independent check of the scenario's premise: the same two feet alone, CoM free, do not
+    // balance (the Chebyshev QP's largest radius is negative: exit 1, INFEASIBLE).
+    let feet: Vec<Value> = last["contacts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["name"].as_str().unwrap().ends_with("Foot"))
+        .map(|c| {
+            serde_json::json!({
+                "name": c["name"], "limb": c["limb"],
+                "position_world_m": c["position_world_m"], "rpy_world_rad": c["rpy_world_rad"],
+                "half_extents_m": c["half_extents_m"], "friction": c["friction"], "mode": "fixed",
+            })
+        })
+        .collect();
+    assert_eq!(feet.len(), 2);
+    let stance = serde_json::json!({
+        "description": "the steep-slope plan's last feet, without the hand",
+        "mass_kg": plan["mass_kg"],
+        "com": {"free": {"target_world_m": last["com_target_world_m"]}},
+        "contacts": feet,
+    });
+    let stance_path = dir.join("feet-only.json");
+    std::fs::write(&stance_path, serde_json::to_vec_pretty(&stance).unwrap()).unwrap();
+    let b = planner(&["balance", stance_path.to_str().unwrap()]);
+    assert_eq!(code(&b), 1, "{}\n{}", stdout(&b), stderr(&b));
+    assert!(stdout(&b).contains("INFEASIBLE"), "{}", stdout(&b));
+}
+
+#[test]
 fn no_way_through_exits_1_naming_the_blocking_check() {
     let dir = scratch_dir("plan_cli", "none");
     let out = dir.join("none.plan.json");

@@ -162,6 +162,11 @@ impl<'a> Search<'_, 'a> {
         }
     }
 
+    /// Moves still needed, estimated: one per task left in this and later steps, plus, for a
+    /// support placement of this step (a foot), its distance / `max_step_m` (the steps or
+    /// slides it takes). A hand reaches any placement in one move, so its distance does not
+    /// count: counting it made finishing a step raise `h` (the next step's hands came into
+    /// the sum), and the search preferred auxiliary hand placements to the step itself.
     fn heuristic(&mut self, node: &Node) -> f64 {
         let mut h = 0.0;
         let goal = &self.scenario.file.goal;
@@ -170,17 +175,20 @@ impl<'a> Search<'_, 'a> {
                 if step == node.step && node.done & (1 << i) != 0 {
                     continue;
                 }
-                h += 1.0;
+                let mut moves = 1.0;
                 if step == node.step {
                     if let TaskFile::Place(p) = t {
                         if let (Some((_, target)), Some(at)) =
                             (self.goal_pose(p), self.limb_pose(node, &p.limb))
                         {
-                            let d = (target.translation.vector - at.translation.vector).norm();
-                            h += (d - p.tolerance_m).max(0.0) / self.settings.max_step_m;
+                            if (target.rotation * Vector3::z()).z > SUPPORT_NORMAL_Z {
+                                let d = (target.translation.vector - at.translation.vector).norm();
+                                moves += (d - p.tolerance_m).max(0.0) / self.settings.max_step_m;
+                            }
                         }
                     }
                 }
+                h += moves;
             }
         }
         h
@@ -418,12 +426,13 @@ impl<'a> Search<'_, 'a> {
         let f = self
             .runner
             .checker
-            .finish(&contacts, com.coords.into(), spec)?;
+            .finish(&contacts, com.coords.into(), &[], spec)?;
         self.stats.stance_checks += f.stance_checks;
         let mut node = Node {
             contacts: f.contacts,
             com_world_m: f.com_world_m,
             q: f.q,
+            free_limbs: Vec::new(),
             step: 0,
             done: 0,
             states: vec![f.state],
@@ -532,6 +541,12 @@ impl<'a> Search<'_, 'a> {
                         let d = depth(&child, h);
                         nodes.push(child);
                         let cid = nodes.len() - 1;
+                        if std::env::var_os("PLANNER_TRACE").is_some() {
+                            eprintln!(
+                                "  [{id} → {cid}, step {}] {}: g = {}, h = {h:.3}",
+                                nodes[cid].step, nodes[cid].label, nodes[cid].moves
+                            );
+                        }
                         if d > deepest_key {
                             deepest_key = d;
                             deepest = cid;

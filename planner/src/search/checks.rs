@@ -4,7 +4,7 @@
 
 use nalgebra::{DVector, Isometry3, Point3, Vector2, Vector3};
 
-use super::node::NodeContact;
+use super::node::{FreeLimb, NodeContact};
 use super::settings::SearchSettings;
 use crate::balance::{BalanceStatus, ChebyshevQp, ChebyshevSettings, Limiter};
 use crate::contact::{Contact, MIN_SLIDING_SPEED_MPS};
@@ -25,6 +25,9 @@ const SWING_PENETRATION_M: f64 = 0.005;
 const COM_CANDIDATE_SAMPLES: usize = 8;
 /// Slide samples checked with the whole-body IK (besides the end).
 const IK_SLIDE_SAMPLES: usize = 4;
+
+/// Radii (fraction of the weight) this close count as equal when the state's CoM is chosen.
+const RADIUS_TIE: f64 = 1e-5;
 
 /// Which check blocked a transition, with its numbers.
 #[derive(Clone, Debug, PartialEq)]
@@ -218,11 +221,13 @@ impl<'a> Checker<'a> {
     }
 
     /// Chooses the state's CoM, checks balance at every sample, the IK at its end (and along
-    /// slides), and the swing's sweep; fills in the force targets.
+    /// slides), and the swing's sweep; fills in the force targets. The IK holds `free_limbs`
+    /// where they are.
     pub fn finish(
         &mut self,
         previous: &[NodeContact],
         previous_com: [f64; 3],
+        free_limbs: &[FreeLimb],
         spec: StateSpec,
     ) -> Result<Finished, Blocked> {
         let checks_before = self.stance_checks;
@@ -234,10 +239,15 @@ impl<'a> Checker<'a> {
             samples.push(Sample { label, contacts });
             Ok(())
         };
-        // The start: the previous contacts under this state's force regulation (a contact
-        // this state does not hold keeps its last one), the CoM shifting to this state's.
+        // The start: the previous contacts under this state's force regulation, the CoM
+        // shifting to this state's. A contact the state removes is left out: it is unloaded
+        // while the CoM shifts and lifted after, so the margin that matters is that of the
+        // support it leaves (any CoM balanced there is balanced with it, at zero load). Kept
+        // in, its unilateral row `f_n ≥ 0` would count in the radius and pull the CoM back
+        // towards it: the paper plan's step-down put the CoM 9 mm from the sole's edge.
         let start: Vec<NodeContact> = previous
             .iter()
+            .filter(|p| spec.contacts.iter().any(|n| n.name == p.name))
             .map(|p| {
                 let mut c = p.clone();
                 if let Some(now) = spec.contacts.iter().find(|n| n.name == p.name) {
@@ -312,6 +322,17 @@ impl<'a> Checker<'a> {
                 (0..3).all(|i| c[i] >= min[i] - 1e-9 && c[i] <= max[i] + 1e-9)
             })
         };
+        // The candidate with the largest smallest radius over the samples; among those within
+        // `RADIUS_TIE` of it, the one nearest the previous CoM (eq. 35's CoM term). Radii tie
+        // often: a regulated force band caps every candidate's radius at the same value, and
+        // the first one found was then an arbitrary pick (CoM jumps of 5–14 cm between states).
+        let distance = |c: &Point3<f64>| (c - hint).norm();
+        let better = |r: f64, c: &Point3<f64>, best: &Option<(f64, Point3<f64>)>| match best {
+            None => true,
+            Some((b, bc)) => {
+                r > b + RADIUS_TIE || (r >= b - RADIUS_TIE && distance(c) < distance(bc))
+            }
+        };
         let mut best: Option<(f64, Point3<f64>)> = None;
         let mut worst_report = String::from("no sample balances with a free CoM");
         for com in candidates.iter().filter(|c| inside(c)) {
@@ -348,11 +369,11 @@ impl<'a> Checker<'a> {
                         s.label, self.settings.margin, com.x, com.y, com.z
                     );
                 }
-                if best.is_some_and(|(b, _)| min_r <= b) {
+                if !better(min_r, com, &best) {
                     break;
                 }
             }
-            if best.is_none_or(|(b, _)| min_r > b) {
+            if better(min_r, com, &best) {
                 best = Some((min_r, *com));
                 worst_report = report;
             }
@@ -396,7 +417,7 @@ impl<'a> Checker<'a> {
                 self.sweep(t)?;
             }
         }
-        let q = self.reach(&contacts, com, &spec.name)?;
+        let q = self.reach(&contacts, free_limbs, com, &spec.name)?;
         for t in &spec.trajectories {
             let sliding = contacts.iter().any(|c| c.name == t.contact && c.sliding);
             if sliding {
@@ -408,7 +429,12 @@ impl<'a> Checker<'a> {
                         c.pose_world_patch =
                             crate::plan::pose_from_file(w.position_world_m, w.rpy_world_rad);
                     }
-                    self.reach(&at, com, &format!("{} at t = {:.2} s", spec.name, w.time_s))?;
+                    self.reach(
+                        &at,
+                        free_limbs,
+                        com,
+                        &format!("{} at t = {:.2} s", spec.name, w.time_s),
+                    )?;
                 }
             }
         }
@@ -454,10 +480,12 @@ impl<'a> Checker<'a> {
         })
     }
 
-    /// Whole-body IK of `contacts` and `com`, seeded at half-sitting (as `planner validate`).
+    /// Whole-body IK of `contacts`, the held `free_limbs` and `com`, seeded at half-sitting
+    /// (as `planner validate`).
     pub fn reach(
         &mut self,
         contacts: &[NodeContact],
+        free_limbs: &[FreeLimb],
         com: Point3<f64>,
         what: &str,
     ) -> Result<DVector<f64>, Blocked> {
@@ -471,6 +499,11 @@ impl<'a> Checker<'a> {
                     // At a known instant every patch pose is known: sliding ones too.
                     mode: TargetMode::Fixed,
                 })
+                .chain(free_limbs.iter().map(|l| ContactTarget {
+                    surface: l.surface_name.clone(),
+                    pose_world_surface: NodeContact::canonical_pose(&l.pose_world_patch),
+                    mode: TargetMode::Fixed,
+                }))
                 .collect(),
             com_world: Some(com),
         };

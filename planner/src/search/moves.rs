@@ -8,11 +8,12 @@ use std::f64::consts::{PI, TAU};
 use nalgebra::{Isometry3, Point2, Translation3, UnitQuaternion, Vector2, Vector3};
 
 use super::checks::{Blocked, Checker, StateSpec};
-use super::node::{Node, NodeContact};
+use super::node::{FreeLimb, Node, NodeContact};
 use crate::plan::{Completion, NormalForceTarget, StateKind};
 use crate::scenario::{Rotation, SlideFile, Surface, WipeCircleFile};
 use crate::timing::{
-    reach, swing, time_path, ArcLengthPath, CirclePath, DurationGoal, LinePath, TimingOptions,
+    reach, reach_from_standoff, swing, time_path, ArcLengthPath, CirclePath, DurationGoal,
+    LinePath, TimingOptions,
 };
 
 /// Smallest landing force of an auxiliary contact, N (the paper's hand landings).
@@ -34,6 +35,10 @@ type SlidePath = (String, String, f64, SlideShape, DurationGoal);
 /// Approach distance of a landing along the surface normal (the part timed at the
 /// placement's approach speed), m.
 const APPROACH_DISTANCE_M: f64 = 0.03;
+
+/// Stand-off of the third swing shape ([`reach_from_standoff`]), m: the limb lines up with
+/// the target's normal this far from it before it comes down.
+const STANDOFF_DISTANCE_M: f64 = 0.10;
 
 /// `path` timed within `limits` (`planner::timing`) and sampled every `period_s`.
 fn timed<P: ArcLengthPath + Clone>(
@@ -158,9 +163,16 @@ impl MoveRunner<'_, '_> {
         spec: StateSpec,
         checks: &mut usize,
     ) -> Result<(), Blocked> {
+        // The limbs a removal just lifted are held by its own IK; any later state lets the IK
+        // place them (the body moves on, a limb held in the world would soon be out of reach).
+        let removal = spec.kind == StateKind::RemoveContact;
+        let held: &[FreeLimb] = if removal { &node.free_limbs } else { &[] };
         let f = self
             .checker
-            .finish(&node.contacts, node.com_world_m, spec)?;
+            .finish(&node.contacts, node.com_world_m, held, spec)?;
+        if !removal {
+            node.free_limbs.clear();
+        }
         *checks += f.stance_checks;
         node.contacts = f.contacts;
         node.com_world_m = f.com_world_m;
@@ -274,10 +286,16 @@ impl MoveRunner<'_, '_> {
                         detail: format!("{limb} has no robot contact surface (limb_surfaces)"),
                     });
                 };
-                let start = self
-                    .checker
-                    .surface_pose(&node.q, name)
-                    .unwrap_or(*pose_world_patch);
+                // A limb the search released swings from where it was lifted to; a limb free
+                // from the start, from its posture's pose.
+                let start = match node.free_limbs.iter().find(|l| l.limb == *limb) {
+                    Some(l) => l.pose_world_patch,
+                    None => self
+                        .checker
+                        .surface_pose(&node.q, name)
+                        .unwrap_or(*pose_world_patch),
+                };
+                child.free_limbs.retain(|l| l.limb != *limb);
                 let end = NodeContact::canonical_pose(pose_world_patch);
                 let s = self.settings().clone();
                 let new_contact = NodeContact {
@@ -297,11 +315,12 @@ impl MoveRunner<'_, '_> {
                 // force; the balance distributes its force once it has landed.
                 let normal_force_n = normal_force_n.unwrap_or(AUXILIARY_LANDING_FORCE_N);
                 let normal_force_n = &normal_force_n;
-                // Two swing shapes (`planner::timing`), the second tried when the first's
+                // Three swing shapes (`planner::timing`), each tried when the one before's
                 // sweep collides: `swing` lifts off along the start patch's normal by the swing
                 // height and lands along the surface's; `reach` goes straight to the approach
-                // point above the target (a limb in free space). The last 3 cm of both are
-                // timed at the placement's approach speed.
+                // point above the target (a limb in free space); `reach_from_standoff` lines up
+                // with the target's normal 10 cm out first. The last 3 cm of each are timed at
+                // the placement's approach speed.
                 let options = TimingOptions {
                     duration: duration_s.map_or(DurationGoal::Fastest, DurationGoal::AtLeast),
                     approach_speed_mps: *approach_speed_mps,
@@ -309,6 +328,7 @@ impl MoveRunner<'_, '_> {
                 let shapes = [
                     swing(&start, &end, s.swing_height_m, APPROACH_DISTANCE_M),
                     reach(&start, &end, APPROACH_DISTANCE_M),
+                    reach_from_standoff(&start, &end, STANDOFF_DISTANCE_M, APPROACH_DISTANCE_M),
                 ];
                 let mut last = None;
                 for shape in shapes {
@@ -383,6 +403,15 @@ impl MoveRunner<'_, '_> {
                     .cloned()
                     .collect();
                 contacts.iter_mut().for_each(Self::held);
+                // Lifted off along the surface's normal (the patch's z) and held there.
+                let mut lifted = c.pose_world_patch;
+                lifted.translation.vector +=
+                    lifted.rotation * Vector3::z() * self.settings().release_lift_m;
+                child.free_limbs.push(FreeLimb {
+                    limb: limb.clone(),
+                    surface_name: c.name.clone(),
+                    pose_world_patch: lifted,
+                });
                 let spec = StateSpec {
                     name: format!("{step_name}_release_{limb}"),
                     kind: StateKind::RemoveContact,

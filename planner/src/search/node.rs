@@ -13,6 +13,17 @@ pub fn rpy_of(pose: &Isometry3<f64>) -> [f64; 3] {
     [r, p, y]
 }
 
+/// A limb just released from its contact, lifted off along the surface's normal (as the
+/// executor lifts a removed contact): the removal's IK holds it there, and a swing of that limb
+/// right after the removal starts there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FreeLimb {
+    pub limb: String,
+    /// The robot's contact surface on that limb, e.g. `LeftFoot`.
+    pub surface_name: String,
+    pub pose_world_patch: Isometry3<f64>,
+}
+
 /// A contact of a stance-graph node.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NodeContact {
@@ -105,6 +116,9 @@ pub struct Node {
     pub com_world_m: [f64; 3],
     /// The whole-body posture of the last state's end.
     pub q: DVector<f64>,
+    /// Limbs released by the last state, if it was a removal (a limb free for longer is
+    /// placed by the IK).
+    pub free_limbs: Vec<FreeLimb>,
     /// Index of the goal step being worked on (`goal.len()`: done).
     pub step: usize,
     /// Tasks of the current step already achieved (bit i: task i).

@@ -36,6 +36,10 @@ pub struct SearchSettings {
     /// Normal force a contact is unloaded to before it is released, N (the paper's 1 N; held
     /// within ± `landing_tolerance_n`, so 2 N keeps the band above 0 N).
     pub release_force_n: f64,
+    /// Lift-off of a released limb along its surface's normal, m: the removal's IK holds the
+    /// limb there, and a swing right after the removal starts there. The executor lifts a
+    /// removed contact by its own `release_lift_m`, 0.02 m by default.
+    pub release_lift_m: f64,
     /// Normal force a fixed contact presses with while it slides in an auxiliary slide, as a
     /// fraction of the weight.
     pub auxiliary_slide_force_fraction: f64,
@@ -71,6 +75,7 @@ impl Default for SearchSettings {
             force_tolerance_n: 1.0,
             landing_tolerance_n: 2.0,
             release_force_n: 2.0,
+            release_lift_m: 0.02,
             auxiliary_slide_force_fraction: 0.1,
             switch_duration_s: 0.5,
             heuristic_weight: 2.0,
@@ -102,6 +107,7 @@ impl SearchSettings {
             ("ramp_duration_s", self.ramp_duration_s),
             ("force_tolerance_n", self.force_tolerance_n),
             ("release_force_n", self.release_force_n),
+            ("release_lift_m", self.release_lift_m),
             ("landing_tolerance_n", self.landing_tolerance_n),
             (
                 "auxiliary_slide_force_fraction",

@@ -43,7 +43,8 @@ impl ArcLengthPath for PathSegment {
 
 /// Pieces travelled one after the other. The caller joins them (each piece starts where the
 /// previous one ends: checked to 1 µm); the last piece may be marked as the final approach
-/// ([`ArcLengthPath::approach_length_m`]).
+/// ([`ArcLengthPath::approach_length_m`]). Where the tangent turns between two pieces (a
+/// corner) the motion comes to rest ([`ArcLengthPath::rest_points_m`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CompositePath {
     segments: Vec<PathSegment>,
@@ -54,6 +55,9 @@ pub struct CompositePath {
 
 /// Consecutive pieces must meet within this distance (m).
 pub const JOINT_TOLERANCE_M: f64 = 1e-6;
+
+/// Consecutive pieces whose tangents differ by more than this (‖t₁ − t₀‖) meet at a corner.
+const CORNER_TOLERANCE: f64 = 1e-9;
 
 impl CompositePath {
     pub fn new(segments: Vec<PathSegment>) -> Result<Self, TimingError> {
@@ -140,6 +144,19 @@ impl ArcLengthPath for CompositePath {
             (true, Some(last)) => last.length_m(),
             _ => 0.0,
         }
+    }
+
+    fn rest_points_m(&self) -> Vec<f64> {
+        self.segments
+            .windows(2)
+            .zip(&self.starts_m[1..])
+            .filter(|(pair, _)| {
+                let end = pair[0].point_at(pair[0].length_m()).tangent_world;
+                let start = pair[1].point_at(0.0).tangent_world;
+                (end - start).norm() > CORNER_TOLERANCE
+            })
+            .map(|(_, &s)| s)
+            .collect()
     }
 }
 

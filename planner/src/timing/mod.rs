@@ -39,7 +39,7 @@ pub use error::TimingError;
 pub use limits::ArcLengthLimits;
 pub use line::LinePath;
 pub use path::{ArcLengthPath, CurvatureBounds, OrientationBlend, PathPoint};
-pub use swing::{reach, swing};
+pub use swing::{reach, reach_from_standoff, swing};
 pub use timed_path::{
     time_path, ArcLengthState, CartesianState, DurationGoal, TimedPath, TimingOptions,
     MIN_PATH_LENGTH_M,

@@ -76,6 +76,11 @@ pub trait ArcLengthPath {
     fn approach_length_m(&self) -> f64 {
         0.0
     }
+    /// Interior arc lengths where the motion must come to rest (corners: the tangent turns
+    /// there, so crossing at speed would need an infinite acceleration), increasing, m.
+    fn rest_points_m(&self) -> Vec<f64> {
+        Vec::new()
+    }
     /// The patch pose (world) at `s_m`.
     fn pose_at(&self, s_m: f64) -> Isometry3<f64> {
         Isometry3::from_parts(

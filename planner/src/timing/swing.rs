@@ -69,18 +69,68 @@ pub fn reach(
     to_world_surface: &Isometry3<f64>,
     approach_distance_m: f64,
 ) -> Result<CompositePath, TimingError> {
+    reach_from_standoff(
+        from_world,
+        to_world_surface,
+        approach_distance_m,
+        approach_distance_m,
+    )
+}
+
+/// A reach in three lines that keeps the limb on the target's side of its plane: first along
+/// the target's normal to `standoff_m` (≥ `approach_distance_m`) from the target's plane
+/// (turning to the target's orientation), then parallel to the plane to the point `standoff_m`
+/// above the target, then down the normal, the last `approach_distance_m` as the final
+/// approach. A hand resting below a tilted board thus rises past the board's plane before it
+/// moves over the board (a straight line from the rest pose crosses the board's edge).
+pub fn reach_from_standoff(
+    from_world: &Isometry3<f64>,
+    to_world_surface: &Isometry3<f64>,
+    standoff_m: f64,
+    approach_distance_m: f64,
+) -> Result<CompositePath, TimingError> {
     finite_pose("reach start pose", from_world)?;
     finite_pose("reach target placement", to_world_surface)?;
     positive("reach approach_distance_m", approach_distance_m)?;
+    if !(standoff_m.is_finite() && standoff_m >= approach_distance_m) {
+        return Err(TimingError::Degenerate {
+            what: "reach standoff_m",
+            problem: format!(
+                "must be finite and ≥ approach_distance_m ({approach_distance_m}), got {standoff_m}"
+            ),
+        });
+    }
     let normal_to = to_world_surface.rotation * Vector3::z();
-    let approach_start = Isometry3::from_parts(
-        (to_world_surface.translation.vector + normal_to * approach_distance_m).into(),
+    let above = |d: f64| {
+        Isometry3::from_parts(
+            (to_world_surface.translation.vector + normal_to * d).into(),
+            to_world_surface.rotation,
+        )
+    };
+    let approach_start = above(approach_distance_m);
+    let standoff = above(standoff_m);
+    let height =
+        normal_to.dot(&(from_world.translation.vector - to_world_surface.translation.vector));
+    let risen = Isometry3::from_parts(
+        (from_world.translation.vector + normal_to * (standoff_m - height)).into(),
         to_world_surface.rotation,
     );
-    let mut segments = Vec::with_capacity(2);
-    let travel = LinePath::new(from_world, &approach_start)?;
-    if travel.length_m() > 0.0 {
-        segments.push(PathSegment::Line(travel));
+    let mut segments = Vec::with_capacity(4);
+    // Equal distances: the plain reach, straight to the approach start.
+    let legs: &[(&Isometry3<f64>, &Isometry3<f64>)] = if standoff_m > approach_distance_m {
+        &[
+            (from_world, &risen),
+            (&risen, &standoff),
+            (&standoff, &approach_start),
+        ]
+    } else {
+        &[(from_world, &approach_start)]
+    };
+    for &(a, b) in legs {
+        let line = LinePath::new(a, b)?;
+        if line.length_m() > 0.0 {
+            segments.push(PathSegment::Line(line));
+        }
     }
     segments.push(PathSegment::Line(LinePath::new(
         &approach_start,
@@ -139,6 +189,42 @@ mod tests {
         assert!((path.point_at(l - 0.01).tangent_world + n_to).norm() < 1e-12);
         assert!(path.orientation_at(l - 0.03).angle_to(&to.rotation) < 1e-12);
         assert_eq!(path.approach_length_m(), path.segments()[1].length_m());
+    }
+
+    #[test]
+    fn a_reach_from_a_standoff_comes_down_the_normal_in_the_target_orientation() {
+        let from = Isometry3::translation(0.2, -0.3, 0.7);
+        let to = Isometry3::from_parts(
+            Translation3::new(0.3, -0.35, 0.95),
+            UnitQuaternion::from_euler_angles(0.0, -0.873, -0.4),
+        );
+        let path = reach_from_standoff(&from, &to, 0.10, 0.03).unwrap();
+        let n_to = to.rotation * Vector3::z();
+        let l = path.length_m();
+        // Up the normal to the standoff plane, across it, down the normal: the lengths add up
+        // (the first two are the legs of a right triangle from `from` to the standoff point).
+        let d = to.translation.vector + n_to * 0.10 - from.translation.vector;
+        let rise = n_to.dot(&d).abs();
+        let across = (d - n_to * n_to.dot(&d)).norm();
+        assert!((l - rise - across - 0.10).abs() < 1e-12, "{l}");
+        // Never behind the standoff plane once risen.
+        let mut s = rise;
+        while s < l - 0.10 {
+            let h = n_to.dot(&(path.point_at(s).position_world_m - to.translation.vector));
+            assert!((h - 0.10).abs() < 1e-12, "s = {s}: h = {h}");
+            s += 0.01;
+        }
+        // From the standoff on: on the normal line, in the target's orientation.
+        for s in [l - 0.10, l - 0.07, l - 0.03, l - 0.01] {
+            let p = path.point_at(s);
+            let d = p.position_world_m - to.translation.vector;
+            assert!((d - n_to * (l - s)).norm() < 1e-12, "s = {s}");
+            assert!((p.tangent_world + n_to).norm() < 1e-12, "s = {s}");
+            assert!(path.orientation_at(s).angle_to(&to.rotation) < 1e-12);
+        }
+        assert!((path.approach_length_m() - 0.03).abs() < 1e-12);
+        let e = reach_from_standoff(&from, &to, 0.02, 0.03).unwrap_err();
+        assert!(e.to_string().contains("standoff_m"), "{e}");
     }
 
     #[test]

@@ -332,6 +332,40 @@ fn the_example_plan_validates_with_a_timed_reach_of_the_board() {
 }
 
 #[test]
+fn a_reach_from_a_standoff_stops_at_its_corners_and_passes_the_validator() {
+    // The example's right hand from below the board's plane: up the board's normal, across,
+    // down. Two corners (rise → across, across → down), each crossed at rest.
+    let from = pose_from_file([0.16, -0.26, 0.68], [0.0, 0.0, 0.0]);
+    let to = board_patch();
+    let path = reach_from_standoff(&from, &to, 0.10, 0.03).unwrap();
+    let rests = path.rest_points_m();
+    assert_eq!(rests.len(), 2, "{rests:?}");
+    let options = TimingOptions {
+        duration: DurationGoal::Fastest,
+        approach_speed_mps: Some(0.05),
+    };
+    let timed = time_path(&path, &HAND, &options).unwrap();
+    // At rest at each corner: find the time where s reaches it (bisection on the monotone s(t)).
+    for &s_rest in &rests {
+        let (mut lo, mut hi) = (0.0, timed.duration_s());
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if timed.state_at(mid).s_m < s_rest {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let v = timed.state_at(hi).velocity_mps;
+        assert!(v.abs() < 1e-6, "corner at s = {s_rest}: ṡ = {v}");
+    }
+    let trajectory = timed.to_trajectory("RightHandPad", 0.02).unwrap();
+    let plan = example_with("right_hand_to_board", &trajectory);
+    let outcome = check_of(&plan, "right_hand_to_board", Check::Trajectory);
+    assert_eq!(outcome.failure, None, "{}", outcome.detail);
+}
+
+#[test]
 fn the_chain_rule_matches_finite_differences_of_the_timed_pose() {
     let (_, _, path) = foot_swing();
     let timed = time_path(&path, &HAND, &fastest()).unwrap();

@@ -8,7 +8,9 @@
 //! approach runs rest-to-rest at no more than the approach speed. Ending the travel at rest is
 //! the choice here: the approach then starts from a known, still pre-contact pose, as the
 //! paper's approach "at 5 cm/s along the normal until 10 N" (Samadi 2021, §V) does from its
-//! pre-contact target, and no profile has to meet a moving state at the junction.
+//! pre-contact target, and no profile has to meet a moving state at the junction. The travel
+//! also stops at every corner of the path ([`ArcLengthPath::rest_points_m`]), each piece
+//! between two stops timed rest-to-rest.
 //!
 //! Every timing is checked afterwards on 1024 samples per profile against the Cartesian limits
 //! (chain rule, exact derivatives); if the check fails (a curvature bound a little low), all
@@ -126,11 +128,19 @@ pub fn time_path<P: ArcLengthPath + Clone>(
         Some(v) => positive("approach_speed_mps", v)?,
         None => f64::INFINITY,
     };
-    // The stretches [from, to] timed one after the other, with their speed cap.
+    // The stretches [from, to] timed one after the other, with their speed cap: the travel
+    // split at the path's rest points (corners), then the approach.
     let travel_end = length - approach_length;
     let mut stretches: Vec<(f64, f64, f64, &'static str)> = Vec::with_capacity(2);
-    if travel_end >= MIN_PATH_LENGTH_M {
-        stretches.push((0.0, travel_end, f64::INFINITY, "travel"));
+    let mut from = 0.0;
+    for rest in path.rest_points_m() {
+        if rest - from >= MIN_PATH_LENGTH_M && travel_end - rest >= MIN_PATH_LENGTH_M {
+            stretches.push((from, rest, f64::INFINITY, "travel"));
+            from = rest;
+        }
+    }
+    if travel_end - from >= MIN_PATH_LENGTH_M {
+        stretches.push((from, travel_end, f64::INFINITY, "travel"));
     }
     if approach_length >= MIN_PATH_LENGTH_M {
         stretches.push((travel_end, length, approach_cap, "approach"));
