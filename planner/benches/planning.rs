@@ -11,8 +11,13 @@ use planner::robot::{load_robot, LoadOptions};
 use planner::scenario::load_scenario_file;
 use planner::search::{plan_scenario, PlanOutcome, SearchSettings};
 
-const SCENARIOS: [&str; 3] = ["paper-experiment", "narrow-corridor", "no-way-through"];
-const PLANS: [&str; 2] = ["paper-experiment", "narrow-corridor"];
+const SCENARIOS: [&str; 4] = [
+    "paper-experiment",
+    "narrow-corridor",
+    "steep-slope",
+    "no-way-through",
+];
+const PLANS: [&str; 3] = ["paper-experiment", "narrow-corridor", "steep-slope"];
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
