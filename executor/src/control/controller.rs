@@ -93,6 +93,9 @@ pub struct Controller {
     free_hold: Vec<Option<Isometry3<f64>>>,
     /// Per surface slot: the admittance's reference height along the goal's normal, m.
     normal_ref_m: Vec<Option<f64>>,
+    /// Per surface slot: the measured normal force a departing contact's unload ramp starts
+    /// from (N), taken at the first cycle of its removal state.
+    unload_from_n: Vec<Option<f64>>,
     /// The base orientation of the first cycle, the base-orientation task's reference.
     base_reference: Option<nalgebra::UnitQuaternion<f64>>,
     /// The state whose entry offsets were taken.
@@ -101,6 +104,11 @@ pub struct Controller {
     com_reference: Option<Vector3<f64>>,
     /// Since when the current state (one that removes a contact) waits for the CoM to settle.
     settling_since: Option<f64>,
+    /// The CoM reference's distance from the remaining contacts' Chebyshev CoM at the start
+    /// of that wait, m, and how far the departing contacts' unload has got (0 → 1): the
+    /// smaller of the CoM reference's progress and the time over `release_unload_duration_s`.
+    release_shift_m: Option<f64>,
+    release_progress: f64,
     /// Desired (force, torque, in balance) per contact of the current state.
     desired: Vec<(Vector3<f64>, Vector3<f64>, bool)>,
     output: CycleOutput,
@@ -255,9 +263,12 @@ impl Controller {
             pre_move: None,
             free_hold: vec![None; n_surfaces],
             normal_ref_m: vec![None; n_surfaces],
+            unload_from_n: vec![None; n_surfaces],
             entered: None,
             com_reference: None,
             settling_since: None,
+            release_shift_m: None,
+            release_progress: 0.0,
             base_reference: None,
             model: model.clone(),
             plan,
@@ -417,6 +428,9 @@ impl Controller {
                 .then_some(time);
             self.offsets.iter_mut().for_each(|o| *o = None);
             self.normal_ref_m.iter_mut().for_each(|o| *o = None);
+            self.unload_from_n.iter_mut().for_each(|o| *o = None);
+            self.release_shift_m = None;
+            self.release_progress = 0.0;
             let state = &self.plan.plan.states[state_index];
             for (slot, surface) in self.surfaces.iter().enumerate() {
                 let in_state = self.slots[state_index].contains(&slot);
@@ -587,15 +601,41 @@ impl Controller {
         // A state that removes a contact starts once the CoM is over the remaining contacts.
         if let Some(since) = self.settling_since {
             let tol = self.settings.com_settle_tolerance_m;
-            let settled = (com_reference - com_target).norm() <= tol
-                && (self.estimator.com_world_m() - com_reference).norm() <= 2.0 * tol;
+            // The unload follows the CoM: a departing foot unloaded faster than the CoM moves
+            // over the other one tips the robot towards it (the paper plan's step-down shifts
+            // the CoM 17 cm, 3.3 s at the reference speed).
+            let remaining_m = (com_reference - com_target).norm();
+            let shift_m = *self.release_shift_m.get_or_insert(remaining_m);
+            let com_progress = if shift_m > tol {
+                1.0 - remaining_m / shift_m
+            } else {
+                1.0
+            };
+            let time_progress = (time - since) / self.settings.release_unload_duration_s;
+            self.release_progress = com_progress.min(time_progress).clamp(0.0, 1.0);
+            // The largest measured normal force among the departing contacts.
+            let departing_n = self
+                .fsm
+                .removed()
+                .iter()
+                .filter_map(|c| self.surfaces.iter().position(|s| s.name == c.name))
+                .filter_map(|slot| self.measured[slot].map(|w| w.force_local_n.z))
+                .fold(0.0, f64::max);
+            let unloaded = self.release_progress >= 1.0
+                && departing_n <= self.settings.release_max_normal_force_n;
+            // The CoM reference has arrived and the departing contacts carry (almost) nothing:
+            // the remaining contacts hold the robot, whatever the CoM task's residual (on the
+            // steep slope's first release it stays 1.8 cm short of the reference, the robot
+            // standing on the other foot).
+            let settled = (com_reference - com_target).norm() <= tol && unloaded;
             if settled {
                 self.settling_since = None;
             } else if time - since > self.settings.com_settle_timeout_s {
                 self.settling_since = None;
                 let detail = format!(
                     "the CoM did not settle over the remaining contacts in {:.1} s \
-                     (reference {:.3} m from the Chebyshev CoM, measured {:.3} m from the reference)",
+                     (reference {:.3} m from the Chebyshev CoM, measured {:.3} m from the reference, \
+                     {departing_n:.1} N still on the departing contact)",
                     time - since,
                     (com_reference - com_target).norm(),
                     (self.estimator.com_world_m() - com_reference).norm()
@@ -843,20 +883,62 @@ impl Controller {
             let pose = self.estimator.data().pose_world_frame[frame.0];
             let start = c.pose_world_surface();
             if settling {
+                // Unloaded under admittance before the lift (the paper's release: unload, then
+                // remove): its normal force is regulated along a ramp from its load at the
+                // state's start to 0 N over `release_unload_duration_s`, its CoP towards the
+                // patch centre, the tangential motion held at the plan's pose. Held rigidly
+                // instead, two position-controlled feet keep whatever split the closed chain
+                // gives them (the slope foot still carried 180–300 N with the CoM over the other
+                // foot, and the robot tipped towards it at lift-off).
                 frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
-                let g = s.fixed_contact_gain_per_s;
-                let e_pos = start.translation.vector - pose.translation.vector;
-                let e_rot = (start.rotation * pose.rotation.inverse()).scaled_axis();
-                let rhs = [
-                    g * e_pos.x,
-                    g * e_pos.y,
-                    g * e_pos.z,
-                    g * e_rot.x,
-                    g * e_rot.y,
-                    g * e_rot.z,
-                ];
-                self.wbc.add_equality_rows(&self.jac, &rhs);
                 let measured = self.measured[slot];
+                let f_n = measured.map_or(0.0, |w| w.force_local_n.z);
+                let f0 = *self.unload_from_n[slot].get_or_insert(f_n.max(0.0));
+                let f_target = f0 * (1.0 - self.release_progress);
+                let gain = s.force_admittance_mps_per_n
+                    * (s.admittance_force_scale_n / f_target.abs()).min(1.0);
+                let v_adm = admittance::normal_velocity_mps(
+                    gain,
+                    f_target,
+                    f_n,
+                    s.max_admittance_speed_mps,
+                );
+                let normal = start.rotation * Vector3::z();
+                let height = normal.dot(&(pose.translation.vector - start.translation.vector));
+                let r_inv = pose.rotation.inverse();
+                let v_local = r_inv
+                    * ((start.translation.vector - pose.translation.vector)
+                        * s.trajectory_gain_per_s);
+                let w_local = r_inv
+                    * ((start.rotation * pose.rotation.inverse()).scaled_axis()
+                        * s.trajectory_gain_per_s);
+                let mut target = [
+                    v_local.x, v_local.y, v_local.z, w_local.x, w_local.y, w_local.z,
+                ];
+                let mut weight = [s.trajectory_weight; 6];
+                target[2] = admittance::track_reference_height(
+                    &mut self.normal_ref_m[slot],
+                    height,
+                    v_adm,
+                    dt,
+                    s.trajectory_gain_per_s,
+                    ADMITTANCE_WINDOW_M,
+                );
+                weight[2] = s.admittance_weight;
+                if let Some(w) = measured.filter(|w| w.force_local_n.z > TOUCH_FORCE_N) {
+                    let omega = admittance::cop_angular_velocity_radps(
+                        s.torque_admittance_radps_per_nm,
+                        &Vector3::zeros(),
+                        &w.torque_local_nm,
+                        s.max_admittance_angular_speed_radps,
+                    );
+                    target[3] = omega[0];
+                    target[4] = omega[1];
+                    weight[3] = s.admittance_weight;
+                    weight[4] = s.admittance_weight;
+                }
+                rotate_rows_into(&self.jac, &r_inv, &mut self.jac_local);
+                self.wbc.add_task_rows(&self.jac_local, &target, &weight);
                 put_report(
                     &mut self.output.contacts,
                     &mut n_reports,

@@ -107,6 +107,14 @@ pub struct ControllerSettings {
     pub com_settle_tolerance_m: f64,
     /// Safety: longest such wait, s.
     pub com_settle_timeout_s: f64,
+    /// While a removal waits, each departing contact's normal force is regulated (normal and
+    /// CoP admittance, as a regulated contact) from its load at the state's start down to 0 N,
+    /// in step with the CoM reference's progress towards the remaining contacts and over at
+    /// least this, s; the lift waits for the end of that ramp.
+    pub release_unload_duration_s: f64,
+    /// ... and the wait also lasts until every departing contact's measured normal force is
+    /// at most this, N.
+    pub release_max_normal_force_n: f64,
     /// Normal-force admittance of the *held* (fixed, unregulated) contacts, m/s per N: their
     /// patch is pushed along its normal at `K (e_i − ē)` on top of the hold, `e_i` its normal
     /// force error (measured − Chebyshev), `ē` the mean over the held contacts touching, so the normal forces follow the Chebyshev QP's distribution (Kajita's foot force
@@ -172,6 +180,8 @@ impl Default for ControllerSettings {
             com_reference_speed_mps: 0.05,
             com_settle_tolerance_m: 0.005,
             com_settle_timeout_s: 5.0,
+            release_unload_duration_s: 2.0,
+            release_max_normal_force_n: 10.0,
             held_force_admittance_mps_per_n: 0.0,
             max_held_admittance_speed_mps: 0.01,
             admittance_force_scale_n: 30.0,
@@ -184,6 +194,7 @@ impl ControllerSettings {
     pub fn validate(&self) -> Result<(), ControlError> {
         let positive = [
             ("control_period_s", self.control_period_s),
+            ("release_unload_duration_s", self.release_unload_duration_s),
             (
                 "force_admittance_mps_per_n",
                 self.force_admittance_mps_per_n,
@@ -259,6 +270,10 @@ impl ControllerSettings {
             (
                 "held_force_admittance_mps_per_n",
                 self.held_force_admittance_mps_per_n,
+            ),
+            (
+                "release_max_normal_force_n",
+                self.release_max_normal_force_n,
             ),
         ];
         for (field, v) in non_negative {

@@ -195,6 +195,55 @@ fn the_example_plan_completes_wiping_a_circle_at_its_normal_force() {
 }
 
 #[test]
+fn a_released_contact_is_unloaded_before_it_lifts_off() {
+    // The example without its unload state: the hand is released straight from its 15 N
+    // press. Its force is regulated down (in step with the CoM, over at least
+    // `release_unload_duration_s`) and the lift waits for ≤ 10 N.
+    let mut plan = example_plan();
+    plan.plan.states.retain(|s| s.name != "unload_right_hand");
+    let mut robot = robot_for(&plan, vec![board(&plan, 1.0, 2e4)]);
+    let settings = ControllerSettings::default();
+    let max_n = settings.release_max_normal_force_n;
+    let (summary, outputs) = run_collect(&mut robot, plan, settings);
+    assert_eq!(summary.status, CycleStatus::Completed, "{summary:?}");
+    let release: Vec<_> = outputs
+        .iter()
+        .filter(|o| o.state_name == "release_right_hand")
+        .filter_map(|o| contact(o, "RightHandPad").map(|h| (o.time_s, h)))
+        .collect();
+    assert!(!release.is_empty());
+    let start = release[0].1.patch_position_actual_world_m;
+    // The first cycle the patch is 2 mm off where it was: the lift has begun.
+    let lift = release
+        .iter()
+        .position(|(_, h)| (h.patch_position_actual_world_m - start).norm() > 0.002)
+        .expect("the hand lifts off");
+    let (t_lift, _) = release[lift];
+    let before = &release[..lift];
+    assert!(!before.is_empty(), "lifted at once");
+    let last_force = before
+        .last()
+        .and_then(|(_, h)| h.measured_force_local_n)
+        .map_or(0.0, |f| f.z);
+    println!(
+        "release: {} cycles unloading, force at lift-off {last_force:.2} N (t = {t_lift:.3} s)",
+        before.len()
+    );
+    assert!(last_force <= max_n + 0.5, "{last_force} N at lift-off");
+    let first_force = before[0].1.measured_force_local_n.map_or(0.0, |f| f.z);
+    assert!(
+        first_force > 12.0,
+        "the hand started loaded: {first_force} N"
+    );
+    // Held down while it unloads, for at least the unload duration.
+    let unload_s = t_lift - release[0].0;
+    assert!(unload_s >= 2.0 - 0.01, "lifted after {unload_s} s");
+    for (_, h) in before {
+        assert_eq!(h.role, ContactRole::Released);
+    }
+}
+
+#[test]
 fn the_friction_estimate_converges_to_the_surface_within_2_percent_after_5_s_of_sliding() {
     let plan = example_plan();
     // The plan assumes μ = 1.0; the board's is 0.9. Start the filter from the plan's value.

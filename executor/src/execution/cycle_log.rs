@@ -167,6 +167,7 @@ impl<'p> CycleLogger<'p> {
                 &GroundTruthBaseRecord {
                     position_world_m: gt.pose_world_base.translation.vector.into(),
                     orientation_world_xyzw: [q.i, q.j, q.k, q.w],
+                    com_world_m: gt.com_world_m.into(),
                 },
             )?;
             for c in &gt.contacts {

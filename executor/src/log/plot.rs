@@ -138,12 +138,10 @@ pub fn plot_log(file: &LogFile, dir: &Path) -> Result<Vec<PathBuf>, LogError> {
         let panels: Vec<Panel> = ["x", "y", "z"]
             .iter()
             .enumerate()
-            .map(|(i, axis)| Panel {
-                title: format!("{plan}: CoM {axis} (world)"),
-                y_desc: ["CoM x (m)", "CoM y (m)", "CoM z (m)"][i],
-                curves: vec![
+            .map(|(i, axis)| {
+                let mut curves = vec![
                     Curve::new(
-                        "measured",
+                        "measured (estimate)",
                         MEASURED,
                         2,
                         series_points(&log.com, |r| r.position_measured_world_m[i]),
@@ -154,7 +152,20 @@ pub fn plot_log(file: &LogFile, dir: &Path) -> Result<Vec<PathBuf>, LogError> {
                         2,
                         series_points(&log.com, |r| r.position_target_world_m[i]),
                     ),
-                ],
+                ];
+                if !log.ground_truth_base.is_empty() {
+                    curves.push(Curve::new(
+                        "simulator (truth)",
+                        THIRD,
+                        1,
+                        series_points(&log.ground_truth_base, |r| r.com_world_m[i]),
+                    ));
+                }
+                Panel {
+                    title: format!("{plan}: CoM {axis} (world)"),
+                    y_desc: ["CoM x (m)", "CoM y (m)", "CoM z (m)"][i],
+                    curves,
+                }
             })
             .collect();
         ctx.time_figure(&out("com.png".into()), &panels)?;

@@ -418,6 +418,7 @@ mod tests {
             let gb = GroundTruthBaseRecord {
                 position_world_m: [0.0, 0.01, 0.75],
                 orientation_world_xyzw: [0.0, 0.0, (0.1 * k).sin(), (0.1 * k).cos()],
+                com_world_m: [0.01 * k, 0.0, 0.78],
             };
             rec.write_ground_truth_base(t, &gb).unwrap();
             expected.ground_truth_base.push(Stamped {
@@ -669,6 +670,7 @@ mod tests {
                 &GroundTruthBaseRecord {
                     position_world_m: [0.0; 3],
                     orientation_world_xyzw: [0.0, 0.0, 0.0, 1.0],
+                    com_world_m: [0.0, 0.0, 0.78],
                 },
             )
             .unwrap_err();

@@ -214,6 +214,9 @@ pub struct GroundTruthBaseRecord {
     pub position_world_m: [f64; 3],
     /// Orientation of the root link in the world, unit quaternion `[x, y, z, w]`.
     pub orientation_world_xyzw: [f64; 4],
+    /// The robot's centre of mass from the simulator's bodies, world, m (compare `/com`'s
+    /// estimate).
+    pub com_world_m: [f64; 3],
 }
 log_record!(GroundTruthBaseRecord, "GroundTruthBase");
 

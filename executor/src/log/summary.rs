@@ -881,6 +881,7 @@ mod tests {
                 record: crate::log::records::GroundTruthBaseRecord {
                     position_world_m: [0.0, 0.0, 0.75],
                     orientation_world_xyzw: [half.sin(), 0.0, 0.0, half.cos()],
+                    com_world_m: [0.0, 0.0, 0.78],
                 },
             });
         }

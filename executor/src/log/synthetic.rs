@@ -284,6 +284,7 @@ pub fn write_synthetic_log(path: &Path, ending: SyntheticEnding) -> Result<(), L
             &GroundTruthBaseRecord {
                 position_world_m: [0.0, 0.0, if fallen { 0.15 } else { BASE_HEIGHT_M }],
                 orientation_world_xyzw: [0.0, 0.0, 0.0, 1.0],
+                com_world_m: [0.0, 0.0, if fallen { 0.2 } else { 0.78 }],
             },
         )?;
     }
