@@ -162,6 +162,86 @@ fn the_steep_slope_needs_the_handrail_and_the_planner_adds_it() {
 }
 
 #[test]
+fn a_whole_stance_goal_is_planned_as_its_placements_and_releases() {
+    // The paper's scene with one goal: the stance with the left foot on the slope and the right
+    // foot where it starts (hands free).
+    let mut scenario: Value =
+        serde_json::from_slice(&std::fs::read(workspace_root().join(PAPER)).unwrap()).unwrap();
+    scenario["robot"] = Value::from(
+        workspace_root()
+            .join("environments/robots/hrp4")
+            .to_str()
+            .unwrap(),
+    );
+    let right = scenario["start"]["contacts"][0]["contact"].clone();
+    assert_eq!(right["name"], "RightFoot");
+    let mut left = right.clone();
+    left["name"] = Value::from("LeftFoot");
+    left["limb"] = Value::from("left_foot");
+    left["position_world_m"] = serde_json::json!([0.017, 0.25, 0.1]);
+    left["rpy_world_rad"] = serde_json::json!([0.226, 0.0, 0.0]);
+    left["friction"] = Value::from(0.25);
+    scenario["goal"] = serde_json::json!([{
+        "name": "onto_the_slope",
+        "tasks": [{"stance": {
+            "com": {"free": {"target_world_m": [0.0, 0.0, 0.78]}},
+            "contacts": [right, left],
+        }}],
+    }]);
+    let dir = scratch_dir("plan_cli", "stance_goal");
+    let path = dir.join("stance-goal.scenario.json");
+    std::fs::write(&path, serde_json::to_vec_pretty(&scenario).unwrap()).unwrap();
+    let out = dir.join("stance-goal.plan.json");
+    let o = planner(&[
+        "plan",
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code(&o), 0, "{}\n{}", stdout(&o), stderr(&o));
+    let v = planner(&["validate", out.to_str().unwrap()]);
+    assert_eq!(code(&v), 0, "{}", stdout(&v));
+    let plan: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let last = plan["states"].as_array().unwrap().last().unwrap();
+    let contacts = last["contacts"].as_array().unwrap();
+    assert_eq!(contacts.len(), 2, "{contacts:?}");
+    for (name, surface, p) in [
+        ("RightFoot", "floor", [0.0, -0.09, 0.0]),
+        ("LeftFoot", "slope", [0.017, 0.25, 0.1]),
+    ] {
+        let c = contacts
+            .iter()
+            .find(|c| c["name"] == name)
+            .unwrap_or_else(|| panic!("{name} missing"));
+        assert_eq!(c["surface"], surface);
+        for (axis, x) in p.iter().enumerate() {
+            let got = c["position_world_m"][axis].as_f64().unwrap();
+            assert!((got - x).abs() < 1e-6, "{name}[{axis}] = {got}");
+        }
+    }
+    // A stance contact off every surface is bad input naming the field.
+    let mut bad = scenario.clone();
+    bad["goal"][0]["tasks"][0]["stance"]["contacts"][1]["position_world_m"] =
+        serde_json::json!([0.017, 0.25, 0.3]);
+    let bad_path = dir.join("bad.scenario.json");
+    std::fs::write(&bad_path, serde_json::to_vec_pretty(&bad).unwrap()).unwrap();
+    let o = planner(&[
+        "plan",
+        bad_path.to_str().unwrap(),
+        "-o",
+        dir.join("bad.plan.json").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code(&o), 2, "{}\n{}", stdout(&o), stderr(&o));
+    let all = format!("{}{}", stdout(&o), stderr(&o));
+    assert!(
+        all.contains("goal[0].tasks[0].stance") && all.contains("contacts[1].position_world_m"),
+        "{all}"
+    );
+}
+
+#[test]
 fn no_way_through_exits_1_naming_the_blocking_check() {
     let dir = scratch_dir("plan_cli", "none");
     let out = dir.join("none.plan.json");

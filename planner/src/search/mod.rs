@@ -6,6 +6,7 @@
 
 mod astar;
 mod checks;
+mod goal;
 mod moves;
 mod node;
 mod settings;
@@ -15,6 +16,7 @@ use std::path::{Component, Path, PathBuf};
 
 pub use astar::{NoPlan, SearchStats};
 pub use checks::Blocked;
+pub use goal::{expand_stance, FIXED_COM_TOLERANCE_M, STANCE_LANDING_FORCE_N};
 pub use settings::SearchSettings;
 
 use crate::plan::{Plan, PLAN_FORMAT};
@@ -90,15 +92,26 @@ pub fn plan_scenario(
         })?;
         limb_surfaces.insert(limb.clone(), (name.clone(), half));
     }
+    // Whole-stance tasks become placements, releases and a CoM region (`goal`).
+    let limbs: Vec<String> = limb_surfaces.keys().cloned().collect();
+    let mut expanded = scenario.clone();
+    for (i, step) in expanded.file.goal.iter_mut().enumerate() {
+        let mut tasks = Vec::with_capacity(step.tasks.len());
+        for (j, t) in step.tasks.drain(..).enumerate() {
+            match t {
+                TaskFile::Stance { com, contacts } => tasks.extend(
+                    goal::expand_stance(&com, &contacts, &scenario.surfaces, &limbs)
+                        .map_err(|e| invalid(e.within(&format!("goal[{i}].tasks[{j}].stance"))))?,
+                ),
+                t => tasks.push(t),
+            }
+        }
+        step.tasks = tasks;
+    }
+    let scenario = &expanded;
     for (i, step) in scenario.file.goal.iter().enumerate() {
         for (j, t) in step.tasks.iter().enumerate() {
             let field = format!("goal[{i}].tasks[{j}]");
-            if let TaskFile::Stance { .. } = t {
-                return Err(invalid(InvalidValue::new(
-                    format!("{field}.stance"),
-                    "whole-stance goals are not supported by the search yet: give `place` and `release` tasks",
-                )));
-            }
             if let Some(limb) = t.limb() {
                 if !limb_surfaces.contains_key(limb) {
                     return Err(invalid(InvalidValue::new(
