@@ -1,9 +1,11 @@
 //! End-to-end tests of `executor run` on the rapier simulator: the hand-written example plan
-//! (`planner/src/plan/testdata/example.plan.json`, HRP-4) executed by the whole-body admittance
-//! controller, its log read back by `executor summary --json`.
+//! (`planner/src/plan/testdata/example.plan.json`, HRP-4) and the committed paper plan
+//! (`plans/paper-experiment.plan.json`) executed by the whole-body admittance controller, their
+//! logs read back by `executor summary --json`.
 //!
-//! Each run simulates 15–18 s of physics (1 ms steps, 10 PGS sweeps) in about as much wall
-//! time with the workspace's optimised dev profile: no `--release` needed.
+//! The example runs simulate 15–18 s of physics (1 ms steps, 10 PGS sweeps) in about as much
+//! wall time with the workspace's optimised dev profile; the paper plan 75 s (about as much
+//! again): no `--release` needed.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -23,10 +25,15 @@ fn executor(args: &[&str]) -> Output {
 
 /// Runs the example plan with `extra` arguments, returns the run's output and its summary.
 fn run_example(name: &str, extra: &[&str]) -> (Output, serde_json::Value) {
+    run_plan(EXAMPLE, name, &[&["--robot-model", ROBOT], extra].concat())
+}
+
+/// Runs `plan` with `extra` arguments, returns the run's output and its summary.
+fn run_plan(plan: &str, name: &str, extra: &[&str]) -> (Output, serde_json::Value) {
     let dir = scratch_dir("executor_run", name);
     let log = dir.join("run.mcap");
     let log = log.to_str().expect("UTF-8 path");
-    let mut args = vec!["run", EXAMPLE, "--robot-model", ROBOT, "--log", log];
+    let mut args = vec!["run", plan, "--log", log];
     args.extend_from_slice(extra);
     let o = executor(&args);
     assert!(
@@ -91,4 +98,39 @@ fn a_board_more_slippery_than_planned_ends_in_a_safety_stop_not_a_fall() {
     assert!(reason.contains("friction at RightHandPad"), "{reason}");
     assert_eq!(v["outcome"]["state"], "wipe_circle", "{out}");
     assert_eq!(v["fall"]["fell"], false, "{out}");
+}
+
+#[test]
+fn the_paper_plan_completes_within_the_acceptance_figures() {
+    // Issue 5's acceptance on the paper's scenario: every state done, no fall; co-wiping normal
+    // force RMS ≤ 1.5 N at 15 N / 10 N and circle RMS ≤ 1 cm; friction estimates within 10 %
+    // of the simulated μ; the shuffle done; the online Chebyshev QP feasible every cycle.
+    let (o, v) = run_plan("plans/paper-experiment.plan.json", "paper", &[]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
+    assert_eq!(v["outcome"]["outcome"], "completed", "{out}");
+    for s in v["states"].as_array().expect("states") {
+        assert_eq!(s["result"], "done", "{s}\n{out}");
+    }
+    assert_eq!(v["fall"]["fell"], false, "{out}");
+    let wipe = "07_co_wiping_slide_right_hand_and_left_hand";
+    for hand in ["LeftHandBlock", "RightHandPad"] {
+        let rms = force_rms_n(&v, wipe, hand);
+        assert!(rms <= 1.5, "{hand} co-wiping force RMS {rms} N\n{out}");
+        let circle = v["trajectory"]
+            .as_array()
+            .expect("trajectory")
+            .iter()
+            .find(|t| t["state"] == wipe && t["contact"] == hand)
+            .and_then(|t| t["rms_error_m"].as_f64())
+            .expect("circle tracking row");
+        assert!(circle <= 0.01, "{hand} circle RMS {circle} m\n{out}");
+    }
+    let friction = v["friction"].as_array().expect("friction");
+    assert_eq!(friction.len(), 3, "{friction:?}");
+    for f in friction {
+        let e = f["relative_error"].as_f64().expect("error");
+        assert!(e.abs() <= 0.10, "{f}");
+    }
+    assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
 }

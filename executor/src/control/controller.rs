@@ -49,6 +49,17 @@ const TOUCH_FORCE_N: f64 = 1.0;
 /// How far the admittance's reference height may run ahead of the patch, m.
 const ADMITTANCE_WINDOW_M: f64 = 0.01;
 
+/// Where a free limb holds its pose ([`Controller`]'s `free_hold`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum FreeHold {
+    World(Isometry3<f64>),
+    /// In the floating base's frame.
+    Base(Isometry3<f64>),
+}
+
+/// A landing limb further than this from its swing's start moves there first, m.
+const PRE_MOVE_MIN_M: f64 = 0.005;
+
 /// The whole-body admittance controller of Samadi 2021, §IV, running one plan.
 #[derive(Debug)]
 pub struct Controller {
@@ -89,8 +100,14 @@ pub struct Controller {
     /// moves there (the state's clock held), then the plan's trajectory runs unmodified.
     pre_move: Option<PreMove>,
     /// Per surface slot: the pose a free limb (no contact in the state) holds, taken when the
-    /// state began.
-    free_hold: Vec<Option<Isometry3<f64>>>,
+    /// state began. A limb released earlier in the plan holds it in the floating base's frame,
+    /// moving with the body: held in the world, the paper plan's released hands anchored the
+    /// upper body while the CoM shifted 17 cm for the step-down (CHEST_P at its limit, the CoM
+    /// 3.4 cm short). A limb never in contact holds it in the world: moving with the body, the
+    /// steep slope's right hand swung into the handrail during the first weight shift.
+    free_hold: Vec<Option<FreeHold>>,
+    /// Per surface slot: whether the limb has been in contact in a state already run.
+    ever_in_contact: Vec<bool>,
     /// Per surface slot: the admittance's reference height along the goal's normal, m.
     normal_ref_m: Vec<Option<f64>>,
     /// Per surface slot: the measured normal force a departing contact's unload ramp starts
@@ -262,6 +279,7 @@ impl Controller {
             offsets: vec![None; n_surfaces],
             pre_move: None,
             free_hold: vec![None; n_surfaces],
+            ever_in_contact: vec![false; n_surfaces],
             normal_ref_m: vec![None; n_surfaces],
             unload_from_n: vec![None; n_surfaces],
             entered: None,
@@ -435,8 +453,16 @@ impl Controller {
             for (slot, surface) in self.surfaces.iter().enumerate() {
                 let in_state = self.slots[state_index].contains(&slot);
                 let released = self.fsm.removed().iter().any(|c| c.name == surface.name);
-                self.free_hold[slot] = (!in_state && !released)
-                    .then(|| self.estimator.data().pose_world_frame[surface.frame.0]);
+                let pose_world_base = self.estimator.base().pose_world_base;
+                let pose_world_limb = self.estimator.data().pose_world_frame[surface.frame.0];
+                self.free_hold[slot] = (!in_state && !released).then(|| {
+                    if self.ever_in_contact[slot] {
+                        FreeHold::Base(pose_world_base.inverse() * pose_world_limb)
+                    } else {
+                        FreeHold::World(pose_world_limb)
+                    }
+                });
+                self.ever_in_contact[slot] |= in_state;
             }
             for tr in &state.trajectories {
                 let Some(k) = state.contacts.iter().position(|c| c.name == tr.contact) else {
@@ -452,9 +478,14 @@ impl Controller {
                     tr.limits.max_velocity_mps,
                     duration,
                 );
-                let blend_needed = 1.5 * position_world_m.norm()
-                    / tr.limits.max_velocity_mps.max(f64::MIN_POSITIVE);
-                if self.fsm.is_added(k) && duration > 0.0 && blend_needed > blend_s {
+                // A landing swing runs as planned (its approach is what makes the touch slow): a
+                // limb more than `PRE_MOVE_MIN_M` off the swing's start first moves there. A
+                // blended entry offset reshapes the travel's speed profile, and on a board 3 cm
+                // nearer than planned the hand then arrived fast enough to pass its force bound.
+                if self.fsm.is_added(k)
+                    && duration > 0.0
+                    && position_world_m.norm() > PRE_MOVE_MIN_M
+                {
                     let target = &state.contacts[k];
                     self.pre_move = Some(PreMove::new(
                         slot,
@@ -903,28 +934,22 @@ impl Controller {
                     f_n,
                     s.max_admittance_speed_mps,
                 );
-                let normal = start.rotation * Vector3::z();
-                let height = normal.dot(&(pose.translation.vector - start.translation.vector));
+                // Held like a fixed contact (equality rows, here in the patch frame), except
+                // along the normal, which moves at the admittance velocity, and about the tangent
+                // axes, which turn at the CoP admittance's: the patch cannot move into the
+                // surface, so both integrate into the joint targets and the load shifts.
+                let g = s.fixed_contact_gain_per_s;
                 let r_inv = pose.rotation.inverse();
-                let v_local = r_inv
-                    * ((start.translation.vector - pose.translation.vector)
-                        * s.trajectory_gain_per_s);
-                let w_local = r_inv
-                    * ((start.rotation * pose.rotation.inverse()).scaled_axis()
-                        * s.trajectory_gain_per_s);
-                let mut target = [
-                    v_local.x, v_local.y, v_local.z, w_local.x, w_local.y, w_local.z,
-                ];
-                let mut weight = [s.trajectory_weight; 6];
-                target[2] = admittance::track_reference_height(
-                    &mut self.normal_ref_m[slot],
-                    height,
+                let e_local = r_inv * (start.translation.vector - pose.translation.vector);
+                let e_rot_local = r_inv * (start.rotation * pose.rotation.inverse()).scaled_axis();
+                let mut rhs = [
+                    g * e_local.x,
+                    g * e_local.y,
                     v_adm,
-                    dt,
-                    s.trajectory_gain_per_s,
-                    ADMITTANCE_WINDOW_M,
-                );
-                weight[2] = s.admittance_weight;
+                    g * e_rot_local.x,
+                    g * e_rot_local.y,
+                    g * e_rot_local.z,
+                ];
                 if let Some(w) = measured.filter(|w| w.force_local_n.z > TOUCH_FORCE_N) {
                     let omega = admittance::cop_angular_velocity_radps(
                         s.torque_admittance_radps_per_nm,
@@ -932,13 +957,11 @@ impl Controller {
                         &w.torque_local_nm,
                         s.max_admittance_angular_speed_radps,
                     );
-                    target[3] = omega[0];
-                    target[4] = omega[1];
-                    weight[3] = s.admittance_weight;
-                    weight[4] = s.admittance_weight;
+                    rhs[3] = omega[0];
+                    rhs[4] = omega[1];
                 }
                 rotate_rows_into(&self.jac, &r_inv, &mut self.jac_local);
-                self.wbc.add_task_rows(&self.jac_local, &target, &weight);
+                self.wbc.add_equality_rows(&self.jac_local, &rhs);
                 put_report(
                     &mut self.output.contacts,
                     &mut n_reports,
@@ -1001,9 +1024,14 @@ impl Controller {
                 },
             );
         }
-        // Free limbs hold where they were when the state began.
+        // Free limbs hold where they were when the state began (`FreeHold`).
+        let pose_world_base = self.estimator.base().pose_world_base;
         for (slot, hold) in self.free_hold.iter().enumerate() {
-            let Some(goal) = hold else { continue };
+            let goal = match hold {
+                None => continue,
+                Some(FreeHold::World(p)) => *p,
+                Some(FreeHold::Base(p)) => pose_world_base * p,
+            };
             let frame = self.surfaces[slot].frame;
             let pose = self.estimator.data().pose_world_frame[frame.0];
             frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);

@@ -96,7 +96,9 @@ pub struct ControllerSettings {
     pub max_fixed_contact_residual_m: f64,
     /// Safety: the measured CoM further than this from the Chebyshev CoM, m.
     pub max_com_error_m: f64,
-    /// Lift-off of a removed contact's limb along its surface normal, m.
+    /// Lift-off of a removed contact's limb along its surface normal, m. At 0.02 m a released
+    /// hand, held there while the body shifted for the step-down, came back onto the board
+    /// with 54 N and pushed the robot back on its heels.
     pub release_lift_m: f64,
     /// The CoM reference the CoM task tracks moves towards the Chebyshev CoM at most this fast,
     /// m/s: a new contact set's Chebyshev CoM can be centimetres away from the last one's.
@@ -176,7 +178,7 @@ impl Default for ControllerSettings {
             fall_duration_s: 0.05,
             max_fixed_contact_residual_m: 0.03,
             max_com_error_m: 0.08,
-            release_lift_m: 0.02,
+            release_lift_m: 0.05,
             com_reference_speed_mps: 0.05,
             com_settle_tolerance_m: 0.005,
             com_settle_timeout_s: 5.0,

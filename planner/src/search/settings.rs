@@ -38,7 +38,8 @@ pub struct SearchSettings {
     pub release_force_n: f64,
     /// Lift-off of a released limb along its surface's normal, m: the removal's IK holds the
     /// limb there, and a swing right after the removal starts there. The executor lifts a
-    /// removed contact by its own `release_lift_m`, 0.02 m by default.
+    /// removed contact further, by its own `release_lift_m` (0.05 m), and blends into the swing
+    /// from there.
     pub release_lift_m: f64,
     /// Normal force a fixed contact presses with while it slides in an auxiliary slide, as a
     /// fraction of the weight.
