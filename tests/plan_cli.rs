@@ -15,20 +15,32 @@ fn code(o: &std::process::Output) -> i32 {
     o.status.code().expect("exit code")
 }
 
-#[test]
-fn the_paper_experiment_is_planned_validated_and_equals_the_committed_plan() {
-    let dir = scratch_dir("plan_cli", "paper");
-    let out = dir.join("paper-experiment.plan.json");
-    let o = planner(&["plan", PAPER, "-o", out.to_str().unwrap(), "--quiet"]);
+/// Plans `scenario` into a scratch file, requires exit 0 and a plan that `planner validate`
+/// passes; returns the plan's bytes.
+fn plan_and_validate(scenario: &str, name: &str) -> Vec<u8> {
+    let dir = scratch_dir("plan_cli", name);
+    let out = dir.join(format!("{name}.plan.json"));
+    let o = planner(&["plan", scenario, "-o", out.to_str().unwrap(), "--quiet"]);
     assert_eq!(code(&o), 0, "{}\n{}", stdout(&o), stderr(&o));
     let v = planner(&["validate", out.to_str().unwrap()]);
     assert_eq!(code(&v), 0, "{}", stdout(&v));
-    let planned = std::fs::read(&out).unwrap();
-    let committed = std::fs::read(workspace_root().join(PAPER_PLAN)).unwrap();
+    std::fs::read(&out).unwrap()
+}
+
+/// [`plan_and_validate`], and the plan must equal the committed `committed` byte for byte.
+fn plan_equal_to_committed(scenario: &str, name: &str, committed: &str) -> Vec<u8> {
+    let planned = plan_and_validate(scenario, name);
+    let stored = std::fs::read(workspace_root().join(committed)).unwrap();
     assert!(
-        planned == committed,
-        "the plan differs from the committed {PAPER_PLAN} (non-deterministic search, or regenerate it)"
+        planned == stored,
+        "the plan differs from the committed {committed} (non-deterministic search, or regenerate it)"
     );
+    planned
+}
+
+#[test]
+fn the_paper_experiment_is_planned_validated_and_equals_the_committed_plan() {
+    let planned = plan_equal_to_committed(PAPER, "paper", PAPER_PLAN);
     // The plan holds the experiment's phases, in order.
     let plan: Value = serde_json::from_slice(&planned).unwrap();
     let kinds: Vec<&str> = plan["states"]
@@ -58,24 +70,10 @@ fn the_paper_experiment_is_planned_validated_and_equals_the_committed_plan() {
 
 #[test]
 fn the_narrow_corridor_is_planned_by_sliding_the_feet() {
-    let dir = scratch_dir("plan_cli", "corridor");
-    let out = dir.join("narrow-corridor.plan.json");
-    let o = planner(&[
-        "plan",
+    let planned = plan_equal_to_committed(
         "environments/scenarios/narrow-corridor.scenario.json",
-        "-o",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert_eq!(code(&o), 0, "{}\n{}", stdout(&o), stderr(&o));
-    let v = planner(&["validate", out.to_str().unwrap()]);
-    assert_eq!(code(&v), 0, "{}", stdout(&v));
-    let planned = std::fs::read(&out).unwrap();
-    let committed =
-        std::fs::read(workspace_root().join("plans/narrow-corridor.plan.json")).unwrap();
-    assert!(
-        planned == committed,
-        "differs from plans/narrow-corridor.plan.json"
+        "corridor",
+        "plans/narrow-corridor.plan.json",
     );
     // The ledges block every step: no foot is ever added (lifted and landed); both feet slide.
     let plan: Value = serde_json::from_slice(&planned).unwrap();
@@ -99,23 +97,10 @@ fn the_narrow_corridor_is_planned_by_sliding_the_feet() {
 
 #[test]
 fn the_steep_slope_needs_the_handrail_and_the_planner_adds_it() {
-    let dir = scratch_dir("plan_cli", "steep");
-    let out = dir.join("steep-slope.plan.json");
-    let o = planner(&[
-        "plan",
+    let planned = plan_equal_to_committed(
         "environments/scenarios/steep-slope.scenario.json",
-        "-o",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert_eq!(code(&o), 0, "{}\n{}", stdout(&o), stderr(&o));
-    let v = planner(&["validate", out.to_str().unwrap()]);
-    assert_eq!(code(&v), 0, "{}", stdout(&v));
-    let planned = std::fs::read(&out).unwrap();
-    let committed = std::fs::read(workspace_root().join("plans/steep-slope.plan.json")).unwrap();
-    assert!(
-        planned == committed,
-        "differs from plans/steep-slope.plan.json"
+        "steep",
+        "plans/steep-slope.plan.json",
     );
     // The goal asks only for the feet; the plan ends with both on the ramp and the hand on the
     // rail, which the search added by itself.
@@ -154,7 +139,7 @@ fn the_steep_slope_needs_the_handrail_and_the_planner_adds_it() {
         "com": {"free": {"target_world_m": last["com_target_world_m"]}},
         "contacts": feet,
     });
-    let stance_path = dir.join("feet-only.json");
+    let stance_path = scratch_dir("plan_cli", "steep_feet").join("feet-only.json");
     std::fs::write(&stance_path, serde_json::to_vec_pretty(&stance).unwrap()).unwrap();
     let b = planner(&["balance", stance_path.to_str().unwrap()]);
     assert_eq!(code(&b), 1, "{}\n{}", stdout(&b), stderr(&b));
@@ -191,18 +176,8 @@ fn a_whole_stance_goal_is_planned_as_its_placements_and_releases() {
     let dir = scratch_dir("plan_cli", "stance_goal");
     let path = dir.join("stance-goal.scenario.json");
     std::fs::write(&path, serde_json::to_vec_pretty(&scenario).unwrap()).unwrap();
-    let out = dir.join("stance-goal.plan.json");
-    let o = planner(&[
-        "plan",
-        path.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert_eq!(code(&o), 0, "{}\n{}", stdout(&o), stderr(&o));
-    let v = planner(&["validate", out.to_str().unwrap()]);
-    assert_eq!(code(&v), 0, "{}", stdout(&v));
-    let plan: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let planned = plan_and_validate(path.to_str().unwrap(), "stance_goal_plan");
+    let plan: Value = serde_json::from_slice(&planned).unwrap();
     let last = plan["states"].as_array().unwrap().last().unwrap();
     let contacts = last["contacts"].as_array().unwrap();
     assert_eq!(contacts.len(), 2, "{contacts:?}");

@@ -450,10 +450,10 @@ impl Controller {
             self.release_shift_m = None;
             self.release_progress = 0.0;
             let state = &self.plan.plan.states[state_index];
+            let pose_world_base = self.estimator.base().pose_world_base;
             for (slot, surface) in self.surfaces.iter().enumerate() {
                 let in_state = self.slots[state_index].contains(&slot);
                 let released = self.fsm.removed().iter().any(|c| c.name == surface.name);
-                let pose_world_base = self.estimator.base().pose_world_base;
                 let pose_world_limb = self.estimator.data().pose_world_frame[surface.frame.0];
                 self.free_hold[slot] = (!in_state && !released).then(|| {
                     if self.ever_in_contact[slot] {
@@ -837,10 +837,8 @@ impl Controller {
                     // Normal admittance along the patch z, tracked through its integrating
                     // reference height; CoP admittance once touching (`admittance`).
                     let f_n = measured.map_or(0.0, |w| w.force_local_n.z);
-                    let gain = s.force_admittance_mps_per_n
-                        * (s.admittance_force_scale_n / f_target.abs()).min(1.0);
                     let v_adm = admittance::normal_velocity_mps(
-                        gain,
+                        regulated_admittance_gain(s, f_target),
                         f_target,
                         f_n,
                         s.max_admittance_speed_mps,
@@ -913,23 +911,21 @@ impl Controller {
             let frame = self.surfaces[slot].frame;
             let pose = self.estimator.data().pose_world_frame[frame.0];
             let start = c.pose_world_surface();
-            if settling {
+            let measured = self.measured[slot];
+            frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
+            let desired = if settling {
                 // Unloaded under admittance before the lift (the paper's release: unload, then
-                // remove): its normal force is regulated along a ramp from its load at the
-                // state's start to 0 N over `release_unload_duration_s`, its CoP towards the
-                // patch centre, the tangential motion held at the plan's pose. Held rigidly
-                // instead, two position-controlled feet keep whatever split the closed chain
-                // gives them (the slope foot still carried 180–300 N with the CoM over the other
-                // foot, and the robot tipped towards it at lift-off).
-                frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
-                let measured = self.measured[slot];
+                // remove): its normal force is regulated from its load at the state's start down
+                // to 0 N in step with the CoM reference (`release_progress`), its CoP towards
+                // the patch centre. Held rigidly instead, two position-controlled feet keep
+                // whatever split the closed chain gives them (the slope foot still carried
+                // 180–300 N with the CoM over the other foot, and the robot tipped towards it
+                // at lift-off).
                 let f_n = measured.map_or(0.0, |w| w.force_local_n.z);
                 let f0 = *self.unload_from_n[slot].get_or_insert(f_n.max(0.0));
                 let f_target = f0 * (1.0 - self.release_progress);
-                let gain = s.force_admittance_mps_per_n
-                    * (s.admittance_force_scale_n / f_target.abs()).min(1.0);
                 let v_adm = admittance::normal_velocity_mps(
-                    gain,
+                    regulated_admittance_gain(s, f_target),
                     f_target,
                     f_n,
                     s.max_admittance_speed_mps,
@@ -962,48 +958,30 @@ impl Controller {
                 }
                 rotate_rows_into(&self.jac, &r_inv, &mut self.jac_local);
                 self.wbc.add_equality_rows(&self.jac_local, &rhs);
-                put_report(
-                    &mut self.output.contacts,
-                    &mut n_reports,
-                    &c.name,
-                    ContactReport {
-                        name: String::new(),
-                        role: ContactRole::Released,
-                        in_balance: false,
-                        desired_force_local_n: Vector3::zeros(),
-                        desired_torque_local_nm: Vector3::zeros(),
-                        measured_force_local_n: measured.map(|w| w.force_local_n),
-                        measured_torque_local_nm: measured.map(|w| w.torque_local_nm),
-                        normal_force_target_n: None,
-                        friction_estimate: None,
-                        friction_plan: c.friction,
-                        patch_position_desired_world_m: start.translation.vector,
-                        patch_position_actual_world_m: pose.translation.vector,
-                    },
-                );
-                continue;
-            }
-            let normal = start.rotation * Vector3::z();
-            let half = 0.5 * state.duration_s;
-            let s_lift = (t_state / half).min(1.0);
-            let mut goal = start;
-            goal.translation.vector += normal * s.release_lift_m * s_lift;
-            let v_ff = if t_state < half {
-                normal * s.release_lift_m / half
+                start
             } else {
-                Vector3::zeros()
+                // Lifted off along the normal over the first half of the state.
+                let normal = start.rotation * Vector3::z();
+                let half = 0.5 * state.duration_s;
+                let s_lift = (t_state / half).min(1.0);
+                let mut goal = start;
+                goal.translation.vector += normal * s.release_lift_m * s_lift;
+                let v_ff = if t_state < half {
+                    normal * s.release_lift_m / half
+                } else {
+                    Vector3::zeros()
+                };
+                let v_world = v_ff
+                    + (goal.translation.vector - pose.translation.vector) * s.trajectory_gain_per_s;
+                let w_world = (goal.rotation * pose.rotation.inverse()).scaled_axis()
+                    * s.trajectory_gain_per_s;
+                let target = [
+                    v_world.x, v_world.y, v_world.z, w_world.x, w_world.y, w_world.z,
+                ];
+                self.wbc
+                    .add_task_rows(&self.jac, &target, &[s.trajectory_weight; 6]);
+                goal
             };
-            frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
-            let v_world = v_ff
-                + (goal.translation.vector - pose.translation.vector) * s.trajectory_gain_per_s;
-            let w_world =
-                (goal.rotation * pose.rotation.inverse()).scaled_axis() * s.trajectory_gain_per_s;
-            let target = [
-                v_world.x, v_world.y, v_world.z, w_world.x, w_world.y, w_world.z,
-            ];
-            self.wbc
-                .add_task_rows(&self.jac, &target, &[s.trajectory_weight; 6]);
-            let measured = self.measured[slot];
             put_report(
                 &mut self.output.contacts,
                 &mut n_reports,
@@ -1019,7 +997,7 @@ impl Controller {
                     normal_force_target_n: None,
                     friction_estimate: None,
                     friction_plan: c.friction,
-                    patch_position_desired_world_m: goal.translation.vector,
+                    patch_position_desired_world_m: desired.translation.vector,
                     patch_position_actual_world_m: pose.translation.vector,
                 },
             );
@@ -1443,6 +1421,12 @@ fn put_report(list: &mut Vec<ContactReport>, n: &mut usize, name: &str, mut repo
         list.push(report);
     }
     *n += 1;
+}
+
+/// The normal admittance gain of a contact regulated to `f_target` N: `force_admittance_mps_per_n`
+/// scaled by `admittance_force_scale_n / |f_target|` above the scale (see the setting).
+fn regulated_admittance_gain(s: &ControllerSettings, f_target: f64) -> f64 {
+    s.force_admittance_mps_per_n * (s.admittance_force_scale_n / f_target.abs()).min(1.0)
 }
 
 /// `out = [Rᵀ J_lin; Rᵀ J_ang]`: a world-aligned 6 × nv Jacobian in the patch frame
