@@ -60,6 +60,22 @@ pub struct Sensors {
 }
 
 impl Sensors {
+    /// Sensors with nothing measured yet (cycle 0, empty vectors, IMU at rest), to be filled in.
+    pub fn empty() -> Self {
+        Self {
+            cycle: 0,
+            time_s: 0.0,
+            joint_positions_rad: Vec::new(),
+            joint_velocities_radps: Vec::new(),
+            force_sensors: Vec::new(),
+            imu: ImuReading {
+                orientation_world_imu: UnitQuaternion::identity(),
+                angular_velocity_imu_radps: Vector3::zeros(),
+                linear_acceleration_imu_mps2: Vector3::zeros(),
+            },
+        }
+    }
+
     /// The reading of the force sensor named `name`, if the robot has it.
     pub fn force_sensor(&self, name: &str) -> Option<&ForceSensorReading> {
         self.force_sensors.iter().find(|s| s.name == name)

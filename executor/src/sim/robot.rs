@@ -444,18 +444,7 @@ impl SimRobot {
             impulses: vec![ContactImpulse::default(); nb],
             touched: vec![None; nb],
             previous_origin_velocity_world: Vector3::zeros(),
-            sensors: Sensors {
-                cycle: 0,
-                time_s: 0.0,
-                joint_positions_rad: Vec::new(),
-                joint_velocities_radps: Vec::new(),
-                force_sensors: Vec::new(),
-                imu: ImuReading {
-                    orientation_world_imu: UnitQuaternion::identity(),
-                    angular_velocity_imu_radps: Vector3::zeros(),
-                    linear_acceleration_imu_mps2: Vector3::zeros(),
-                },
-            },
+            sensors: Sensors::empty(),
             truth: GroundTruth {
                 time_s: 0.0,
                 q: q0.clone(),

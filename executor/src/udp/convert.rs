@@ -10,22 +10,6 @@ use super::link_model::{JointMap, LinkForceSensor};
 use super::message::{ForceSensorReading as WireForceSensor, SensorsMessage};
 use crate::backend::{ForceSensorReading, ImuReading, Sensors};
 
-/// Sensors with nothing measured yet (cycle 0, empty vectors, IMU at rest), to be filled in.
-pub fn empty_sensors() -> Sensors {
-    Sensors {
-        cycle: 0,
-        time_s: 0.0,
-        joint_positions_rad: Vec::new(),
-        joint_velocities_radps: Vec::new(),
-        force_sensors: Vec::new(),
-        imu: ImuReading {
-            orientation_world_imu: UnitQuaternion::identity(),
-            angular_velocity_imu_radps: Vector3::zeros(),
-            linear_acceleration_imu_mps2: Vector3::zeros(),
-        },
-    }
-}
-
 /// `R = Rz(yaw) · Ry(pitch) · Rx(roll)` as a unit quaternion.
 pub fn quaternion_from_rpy(rpy_rad: [f64; 3]) -> UnitQuaternion<f64> {
     // nalgebra applies roll about x, then pitch about y, then yaw about z (fixed axes): the same R.
@@ -280,7 +264,7 @@ mod tests {
     fn wire_to_sensors_maps_joints_sensors_by_frame_and_the_imu() {
         let link = link();
         let map = link.joint_map().expect("valid");
-        let mut sensors = empty_sensors();
+        let mut sensors = Sensors::empty();
         sensors_from_wire(&wire(), &map, &link.force_sensors, 0.005, &mut sensors).expect("fits");
         assert_eq!(sensors.cycle, 200);
         assert!((sensors.time_s - 1.0).abs() < 1e-12);
@@ -314,7 +298,7 @@ mod tests {
     fn mismatches_are_named() {
         let link = link();
         let map = link.joint_map().expect("valid");
-        let mut sensors = empty_sensors();
+        let mut sensors = Sensors::empty();
         let mut short = wire();
         short.encoders.pop();
         assert_eq!(

@@ -65,7 +65,7 @@ pub use codec::{
     decode_control, decode_control_into, decode_sensors, decode_sensors_into, encode_control,
     encode_sensors, MIN_CONTROL_DATAGRAM_BYTES, MIN_SENSORS_DATAGRAM_BYTES,
 };
-pub use convert::{empty_sensors, quaternion_from_rpy, rpy_from_quaternion, MismatchError};
+pub use convert::{quaternion_from_rpy, rpy_from_quaternion, MismatchError};
 pub use error::{DecodeError, EncodeError, Field, FieldPath, Part};
 pub use handshake::{
     classify, ControllerLink, Event, IdContinuity, Incoming, LinkError, LinkState, HELLO, INIT,

@@ -25,7 +25,7 @@ use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
 use super::address::RobotAddress;
-use super::convert::{check_shape, empty_sensors, sensors_from_wire};
+use super::convert::{check_shape, sensors_from_wire};
 use super::error::DecodeError;
 use super::handshake::{ControllerLink, Event, IdContinuity, LinkError, HELLO, INIT};
 use super::limiter::TargetLimiter;
@@ -228,7 +228,7 @@ impl UdpRobot {
             start_posture_rad: Vec::new(),
             hold_wire_rad: Vec::new(),
             hello_answer_id: 0,
-            sensors: empty_sensors(),
+            sensors: Sensors::empty(),
             targets_rad: Vec::new(),
             send_buffer: Vec::new(),
         };

@@ -3,7 +3,6 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use super::convert::empty_sensors;
 use crate::backend::{BackendError, ForceSensorReading, ImuReading, JointTargets, Robot, Sensors};
 
 /// A robot whose joints move towards their targets at a first-order rate:
@@ -41,7 +40,7 @@ impl TestRobot {
             force_sensor_n: Vector3::new(1.5, -0.5, fz),
             torque_sensor_nm: Vector3::new(0.25, -0.75, 0.05),
         };
-        let mut sensors = empty_sensors();
+        let mut sensors = Sensors::empty();
         sensors.force_sensors = vec![
             reading("RightFootForceSensor", 191.0),
             reading("LeftFootForceSensor", 189.0),
