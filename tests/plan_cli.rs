@@ -93,6 +93,41 @@ fn the_narrow_corridor_is_planned_by_sliding_the_feet() {
             "{foot} never slides"
         );
     }
+    // A sliding foot keeps the force it was unloaded to (38 N, 10 % of the weight) from the
+    // switch to sliding until it is fixed again; it used to lose its regulation at the switch and
+    // take half the weight back (188 N, dragging 94 N of friction).
+    for s in states {
+        for c in s["contacts"].as_array().unwrap() {
+            if c["mode"] != "sliding" {
+                continue;
+            }
+            let target = c["normal_force"]["target_n"]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{}: sliding {} is not regulated", s["name"], c["name"]));
+            assert!((target - 0.1 * 39.0 * 9.80665).abs() < 1e-3, "{target}");
+            let f_n = c["force_target_local_n"][2].as_f64().unwrap();
+            let tolerance = c["normal_force"]["tolerance_n"].as_f64().unwrap();
+            assert!(
+                (f_n - target).abs() <= tolerance + 1e-3,
+                "{}: {f_n}",
+                s["name"]
+            );
+        }
+    }
+    // Every force ramp changes its forces at 60 N/s at most (and lasts 2 s at least).
+    for s in states.iter().filter(|s| s["kind"] == "force_ramp") {
+        for c in s["contacts"].as_array().unwrap() {
+            let nf = &c["normal_force"];
+            if let (Some(from), Some(to)) = (nf["from_n"].as_f64(), nf["target_n"].as_f64()) {
+                let duration = nf["ramp_duration_s"].as_f64().unwrap();
+                assert!(
+                    duration >= 2.0 && (to - from).abs() / duration <= 60.0 + 1e-6,
+                    "{}: {from} → {to} N in {duration} s",
+                    s["name"]
+                );
+            }
+        }
+    }
 }
 
 #[test]

@@ -102,7 +102,7 @@ impl OnlineBalance {
             c.friction = FrictionCoefficient::new(input.friction)
                 .map_err(|e| e.within(&format!("{}.friction", pc.name)))?;
             c.normal_force = match input.regulated_normal_force_n {
-                Some((f, tol)) => NormalForceBounds::new((f - tol).max(0.0), Some(f + tol))
+                Some((f, tol)) => NormalForceBounds::regulated(f, tol)
                     .map_err(|e| e.within(&format!("{}.normal_force", pc.name)))?,
                 None => base,
             };

@@ -194,13 +194,17 @@ impl ChebyshevQp {
         self.row_limiter.clear();
         for (i, c) in contacts.iter().enumerate() {
             let col = layout.wrench(i);
-            let mut push = |row: &ConeRow| {
+            let mut push = |row: &ConeRow, margin: bool| {
                 let mut scaled = [0.0; 6];
                 for j in 0..3 {
                     scaled[j] = row.coeffs[j];
                     scaled[j + 3] = ell * row.coeffs[j + 3];
                 }
-                let xi = scaled.iter().map(|a| a * a).sum::<f64>().sqrt();
+                let xi = if margin {
+                    scaled.iter().map(|a| a * a).sum::<f64>().sqrt()
+                } else {
+                    0.0
+                };
                 let entries = (0..6).map(|j| (col + j, scaled[j])).chain([(r_col, xi)]);
                 p.ineq.push(entries, row.rhs / weight_n);
                 self.row_limiter.push(Limiter::Contact {
@@ -212,17 +216,19 @@ impl ChebyshevQp {
                 ContactMode::Fixed => {
                     fixed_contact_rows(c.friction, c.half_extents)
                         .iter()
-                        .for_each(&mut push);
+                        .for_each(|row| push(row, true));
+                    // A regulated band's rows have no margin (`NormalForceBounds::regulated`).
+                    let margin = !c.normal_force.is_regulated();
                     let (min, max) = normal_force_rows(c.normal_force);
-                    push(&min);
+                    push(&min, margin);
                     if let Some(max) = max {
-                        push(&max);
+                        push(&max, margin);
                     }
                 }
                 ContactMode::Sliding(_) => {
                     sliding_contact_rows(c.half_extents)
                         .iter()
-                        .for_each(&mut push);
+                        .for_each(|row| push(row, true));
                 }
             }
         }

@@ -843,3 +843,50 @@ fn a_stance_balanced_only_at_r_zero_is_marginal_for_both_backends() {
         );
     }
 }
+
+#[test]
+fn a_regulated_band_keeps_its_force_without_capping_the_radius() {
+    // The right foot unloaded to 38 ± 1 N, the CoM over the left foot: a band with a margin
+    // caps the radius at its half-width (analytically 1 N / W: the band's rows have unit
+    // norm); a regulated band keeps the force in the band and lets the radius measure the rest,
+    // which the unconstrained stance bounds from above.
+    let com = fixed_com(Point3::new(0.05, 0.09, 0.78));
+    let with = |bounds: NormalForceBounds| {
+        two_feet(0.5, 0.0, com)
+            .map_contact("RightFoot", |c| c.normal_force = bounds)
+            .unwrap()
+    };
+    let margin_band = with(NormalForceBounds::new(37.0, Some(39.0)).unwrap());
+    let regulated = with(NormalForceBounds::regulated(38.0, 1.0).unwrap());
+    let free = two_feet(0.5, 0.0, com);
+    let weight_n = free.weight_n();
+    let mut cheb = qp();
+    for mut solver in backends() {
+        let name = solver.name();
+        let r_margin = cheb
+            .solve(&margin_band, solver.as_mut(), None)
+            .radius()
+            .unwrap();
+        assert!(r_margin <= 1.0 / weight_n + 1e-7, "{name}: {r_margin}");
+        let result = cheb.solve(&regulated, solver.as_mut(), None);
+        assert_eq!(result.status, BalanceStatus::Feasible, "{name}");
+        assert_physically_valid(&regulated, &result, name);
+        let f_n = result.solution.as_ref().unwrap().contacts[0]
+            .force_local_n
+            .z;
+        assert!(
+            (37.0 - 1e-6..=39.0 + 1e-6).contains(&f_n),
+            "{name}: f_n = {f_n}"
+        );
+        let r_regulated = result.radius().unwrap();
+        let r_free = cheb.solve(&free, solver.as_mut(), None).radius().unwrap();
+        assert!(
+            r_regulated > 3.0 * r_margin,
+            "{name}: {r_regulated} vs {r_margin}"
+        );
+        assert!(
+            r_regulated <= r_free + 1e-9,
+            "{name}: {r_regulated} vs {r_free}"
+        );
+    }
+}

@@ -58,10 +58,18 @@ impl RectangleHalfExtents {
 
 /// Bounds on the normal force of a contact, in N: `min_n ≤ f_z ≤ max_n`, with `0 ≤ min_n < max_n`.
 /// `max_n = None` leaves the force unbounded above.
+///
+/// A [`regulated`](Self::regulated) band is the tolerance of a force held by admittance: the
+/// Chebyshev QP gives its two rows no margin, as it gives none to a sliding contact's
+/// `f_n = f_d` (eq. 9). With a margin, the band's half-width capped the radius of every CoM
+/// alike (1 N of a 383 N robot: r = 0.0026), so the radius no longer told a centred CoM from
+/// one that left the other feet on their edges. (An equality at the target instead lets the
+/// light contact's own friction rows cap the radius: a hand landing at 2 N.)
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NormalForceBounds {
     min_n: f64,
     max_n: Option<f64>,
+    regulated: bool,
 }
 
 impl NormalForceBounds {
@@ -82,7 +90,31 @@ impl NormalForceBounds {
                 ));
             }
         }
-        Ok(Self { min_n, max_n })
+        Ok(Self {
+            min_n,
+            max_n,
+            regulated: false,
+        })
+    }
+
+    /// The band `target_n ± tolerance_n` (floored at 0 N) of a regulated normal force.
+    pub fn regulated(target_n: f64, tolerance_n: f64) -> Result<Self, InvalidValue> {
+        finite("target", target_n)?;
+        finite("tolerance", tolerance_n)?;
+        if tolerance_n <= 0.0 {
+            return Err(InvalidValue::new(
+                "tolerance",
+                format!("must be positive, got {tolerance_n} N"),
+            ));
+        }
+        let band = Self::new(
+            (target_n - tolerance_n).max(0.0),
+            Some(target_n + tolerance_n),
+        )?;
+        Ok(Self {
+            regulated: true,
+            ..band
+        })
     }
 
     /// No bound but unilaterality: `0 ≤ f_z`.
@@ -90,7 +122,13 @@ impl NormalForceBounds {
         Self {
             min_n: 0.0,
             max_n: None,
+            regulated: false,
         }
+    }
+
+    /// Whether this is the band of a regulated force (no Chebyshev margin on its rows).
+    pub fn is_regulated(self) -> bool {
+        self.regulated
     }
 
     pub fn min_n(self) -> f64 {

@@ -243,7 +243,7 @@ fn check_friction(state: &PlanState) -> Result<String, String> {
             }
         }
         if let Some(t) = &c.normal_force {
-            if (fz - t.target_n).abs() > t.tolerance_n {
+            if (fz - t.target_n).abs() > t.tolerance_n + FORCE_TOLERANCE_N {
                 return Err(format!(
                     "{}: force target's f_n = {fz:.3} N differs from the regulated target {} N by more than {} N",
                     c.name, t.target_n, t.tolerance_n
@@ -462,9 +462,8 @@ fn sample_contacts(state: &PlanState, sample: &Sample) -> Result<Vec<Contact>, S
         let mut contact = c.to_fixed_contact().map_err(|e| e.to_string())?;
         let regulated = regulated_force_n(c, sample.time_s);
         if let (Some(f), Some(t)) = (regulated, &c.normal_force) {
-            contact.normal_force =
-                NormalForceBounds::new((f - t.tolerance_n).max(0.0), Some(f + t.tolerance_n))
-                    .map_err(|e| format!("{}: {e}", c.name))?;
+            contact.normal_force = NormalForceBounds::regulated(f, t.tolerance_n)
+                .map_err(|e| format!("{}: {e}", c.name))?;
         }
         let trajectory = state.trajectories.iter().find(|t| t.contact == c.name);
         if let (PlanContactMode::Sliding, Some(t)) = (c.mode, trajectory) {

@@ -215,7 +215,7 @@ impl<'a> Checker<'a> {
                     }
                 }
             }
-            out.push(c.to_contact(&pose, band.map(|b| (b.0, b.1)), sliding)?);
+            out.push(c.to_contact(&pose, band.map(|(_, hi, f)| (f, hi - f)), sliding)?);
         }
         Ok(out)
     }

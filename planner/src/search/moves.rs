@@ -191,11 +191,24 @@ impl MoveRunner<'_, '_> {
         let s = self.settings();
         let mut contacts = node.contacts.clone();
         contacts.iter_mut().for_each(Self::held);
+        let from_n = |c: &NodeContact| c.regulated.map_or(c.force_local_n[2], |t| t.target_n);
+        // Every force of the state ramps over the same duration: the settings' at least, longer
+        // where a force changes faster than `max_force_rate_n_per_s`.
+        let largest_change_n = contacts
+            .iter()
+            .filter_map(|c| {
+                let (_, f) = targets.iter().find(|(n, _)| *n == c.name)?;
+                Some((f - from_n(c)).abs())
+            })
+            .fold(0.0, f64::max);
+        let duration_s = s
+            .ramp_duration_s
+            .max(largest_change_n / s.max_force_rate_n_per_s);
         let mut completion = vec![Completion::TimeElapsed];
         let mut changed = false;
         for c in contacts.iter_mut() {
             if let Some((_, f)) = targets.iter().find(|(n, _)| *n == c.name) {
-                let from = c.regulated.map_or(c.force_local_n[2], |t| t.target_n);
+                let from = from_n(c);
                 if c.regulated.is_some_and(|t| (t.target_n - f).abs() < 1e-9) {
                     continue;
                 }
@@ -203,14 +216,14 @@ impl MoveRunner<'_, '_> {
                 c.regulated = Some(NormalForceTarget {
                     target_n: *f,
                     from_n: Some((from * 1e4).round() / 1e4),
-                    ramp_duration_s: s.ramp_duration_s,
+                    ramp_duration_s: duration_s,
                     tolerance_n,
                 });
                 completion.push(Completion::NormalForceReached {
                     contact: c.name.clone(),
                     target_n: *f,
                     tolerance_n,
-                    timeout_s: s.ramp_duration_s + 1.0,
+                    timeout_s: duration_s + 1.0,
                 });
             }
         }
@@ -219,7 +232,7 @@ impl MoveRunner<'_, '_> {
             kind: StateKind::ForceRamp,
             contacts,
             trajectories: Vec::new(),
-            duration_s: s.ramp_duration_s,
+            duration_s,
             completion,
             added: None,
             com_box: None,
@@ -244,10 +257,11 @@ impl MoveRunner<'_, '_> {
     fn switch_spec(&self, node: &Node, name: String, limbs: &[&str], sliding: bool) -> StateSpec {
         let mut contacts = node.contacts.clone();
         for c in contacts.iter_mut() {
-            Self::held(c);
+            // The mode first: a foot switched to sliding keeps the force it was ramped to.
             if limbs.contains(&c.limb.as_str()) {
                 c.sliding = sliding;
             }
+            Self::held(c);
         }
         StateSpec {
             name,

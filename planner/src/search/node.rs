@@ -48,7 +48,7 @@ pub struct NodeContact {
 
 impl NodeContact {
     /// The balance core's contact: fixed, or sliding with `velocity_local` at the normal force
-    /// `regulated_n`; the normal force held in `band_n` when given.
+    /// `regulated_n`; the normal force regulated in `band_n` (target, tolerance; N) when given.
     pub fn to_contact(
         &self,
         pose: &Isometry3<f64>,
@@ -69,8 +69,8 @@ impl NodeContact {
         .map_err(|e| format!("{}: {e}", self.name))?;
         // Exactly the pose (no round trip through rpy).
         c.pose_world_surface = *pose;
-        if let Some((lo, hi)) = band_n {
-            c.normal_force = NormalForceBounds::new(lo.max(0.0), Some(hi))
+        if let Some((target_n, tolerance_n)) = band_n {
+            c.normal_force = NormalForceBounds::regulated(target_n, tolerance_n)
                 .map_err(|e| format!("{}: {e}", self.name))?;
         }
         if let Some((v, f_n)) = sliding {

@@ -26,8 +26,13 @@ pub struct SearchSettings {
     pub slide_limits: MotionLimits,
     /// Period of the trajectories' waypoints, s.
     pub sample_period_s: f64,
-    /// Duration of a normal-force ramp, s (the paper's 2–3 s).
+    /// Duration of a normal-force ramp, s (the paper's 2–3 s), at least.
     pub ramp_duration_s: f64,
+    /// Largest rate of a normal-force ramp, N/s: a ramp that changes a force by more than
+    /// `ramp_duration_s` times this lasts longer. The executor's admittance trails a ramp by
+    /// an error proportional to its rate: a foot unloaded from 283 N to 38 N in 2 s trailed its
+    /// target by 20–35 N, past the executor's safety band.
+    pub max_force_rate_n_per_s: f64,
     /// Band within which a regulated normal force counts as reached, N (the paper's 1 N).
     pub force_tolerance_n: f64,
     /// Band of a landing's regulated force, N: the ramp starts at this value (first touch,
@@ -73,6 +78,7 @@ impl Default for SearchSettings {
             },
             sample_period_s: 0.1,
             ramp_duration_s: 2.0,
+            max_force_rate_n_per_s: 60.0,
             force_tolerance_n: 1.0,
             landing_tolerance_n: 2.0,
             release_force_n: 2.0,
@@ -106,6 +112,7 @@ impl SearchSettings {
             ("swing_height_m", self.swing_height_m),
             ("sample_period_s", self.sample_period_s),
             ("ramp_duration_s", self.ramp_duration_s),
+            ("max_force_rate_n_per_s", self.max_force_rate_n_per_s),
             ("force_tolerance_n", self.force_tolerance_n),
             ("release_force_n", self.release_force_n),
             ("release_lift_m", self.release_lift_m),
