@@ -113,6 +113,9 @@ pub struct Controller {
     /// Per surface slot: the measured normal force a departing contact's unload ramp starts
     /// from (N), taken at the first cycle of its removal state.
     unload_from_n: Vec<Option<f64>>,
+    /// Per surface: the measured normal force a force ramp of the current state starts from
+    /// (`ramp_target_n`); `None` outside ramps and for contacts the state adds.
+    ramp_from_n: Vec<Option<f64>>,
     /// The base orientation of the first cycle, the base-orientation task's reference.
     base_reference: Option<nalgebra::UnitQuaternion<f64>>,
     /// The state whose entry offsets were taken.
@@ -282,6 +285,7 @@ impl Controller {
             ever_in_contact: vec![false; n_surfaces],
             normal_ref_m: vec![None; n_surfaces],
             unload_from_n: vec![None; n_surfaces],
+            ramp_from_n: vec![None; n_surfaces],
             entered: None,
             com_reference: None,
             settling_since: None,
@@ -447,6 +451,21 @@ impl Controller {
             self.offsets.iter_mut().for_each(|o| *o = None);
             self.normal_ref_m.iter_mut().for_each(|o| *o = None);
             self.unload_from_n.iter_mut().for_each(|o| *o = None);
+            self.ramp_from_n.iter_mut().for_each(|o| *o = None);
+            for (k, c) in self.plan.plan.states[state_index]
+                .contacts
+                .iter()
+                .enumerate()
+            {
+                let ramps = c
+                    .normal_force
+                    .as_ref()
+                    .is_some_and(|t| t.from_n.is_some() && t.ramp_duration_s > 0.0);
+                let slot = self.slots[state_index][k];
+                if ramps && !self.fsm.is_added(k) {
+                    self.ramp_from_n[slot] = self.measured[slot].map(|w| w.force_local_n.z);
+                }
+            }
             self.release_shift_m = None;
             self.release_progress = 0.0;
             let state = &self.plan.plan.states[state_index];
@@ -584,7 +603,7 @@ impl Controller {
             self.balance_inputs.push(BalanceContactInput {
                 pose_world_surface: pose,
                 friction,
-                regulated_normal_force_n: normal_force_target_n(c, t_state)
+                regulated_normal_force_n: ramp_target_n(c, self.ramp_from_n[slot], t_state)
                     .zip(c.normal_force.map(|n| n.tolerance_n)),
                 sliding_velocity_local_mps: velocity,
             });
@@ -782,7 +801,7 @@ impl Controller {
                 _ => None,
             });
             let f_target = completion_target
-                .or_else(|| normal_force_target_n(c, t_state))
+                .or_else(|| ramp_target_n(c, self.ramp_from_n[slot], t_state))
                 .unwrap_or(if in_balance {
                     f_des.z
                 } else {
@@ -1167,7 +1186,8 @@ impl Controller {
             if self.fsm.is_added(k) {
                 continue;
             }
-            if let (Some(target), Some(nf)) = (normal_force_target_n(c, t_state), c.normal_force) {
+            let target = ramp_target_n(c, self.ramp_from_n[slot], t_state);
+            if let (Some(target), Some(nf)) = (target, c.normal_force) {
                 self.safety.check_force_error(
                     time,
                     slot,
@@ -1425,6 +1445,22 @@ fn put_report(list: &mut Vec<ContactReport>, n: &mut usize, name: &str, mut repo
 
 /// The normal admittance gain of a contact regulated to `f_target` N: `force_admittance_mps_per_n`
 /// scaled by `admittance_force_scale_n / |f_target|` above the scale (see the setting).
+/// The regulated normal force of `c` at `t_state`: the plan's ramp ([`normal_force_target_n`]),
+/// started from `from_measured_n`, the force measured at the state's entry, when given. The
+/// plan's `from_n` is the balance's force at the end of the previous state; a held foot's
+/// actual load differs by what the closed chain gives it (the corridor's left foot carried
+/// 306 N against the plan's 294 N), and a ramp from the plan's value began with its error
+/// already near the safety band.
+fn ramp_target_n(c: &PlanContact, from_measured_n: Option<f64>, t_state: f64) -> Option<f64> {
+    let t = c.normal_force.as_ref()?;
+    match from_measured_n {
+        Some(f0) if t.ramp_duration_s > 0.0 && t_state < t.ramp_duration_s => {
+            Some(f0 + (t.target_n - f0) * (t_state / t.ramp_duration_s).max(0.0))
+        }
+        _ => normal_force_target_n(c, t_state),
+    }
+}
+
 fn regulated_admittance_gain(s: &ControllerSettings, f_target: f64) -> f64 {
     s.force_admittance_mps_per_n * (s.admittance_force_scale_n / f_target.abs()).min(1.0)
 }
@@ -1444,5 +1480,35 @@ fn rotate_rows_into(
             out[(a, col)] = lin[a];
             out[(3 + a, col)] = ang[a];
         }
+    }
+}
+
+#[cfg(test)]
+mod ramp_tests {
+    use super::*;
+    use planner::plan::NormalForceTarget;
+
+    #[test]
+    fn a_ramp_starts_from_the_force_measured_at_the_state_entry() {
+        let text = include_str!("../../../planner/src/plan/testdata/example.plan.json");
+        let plan = planner::plan::parse_plan_json(text, std::path::Path::new("example.plan.json"))
+            .expect("the example plan loads");
+        let mut c = plan.plan.states[0].contacts[0].clone();
+        c.normal_force = Some(NormalForceTarget {
+            target_n: 38.0,
+            from_n: Some(294.0),
+            ramp_duration_s: 4.0,
+            tolerance_n: 1.0,
+        });
+        // Without a measurement: the plan's ramp, 294 → 38 N.
+        assert_eq!(ramp_target_n(&c, None, 0.0), Some(294.0));
+        assert_eq!(ramp_target_n(&c, None, 2.0), Some(166.0));
+        // From the 306 N measured at the entry: 306 → 38 N over the same 4 s, then the target.
+        assert_eq!(ramp_target_n(&c, Some(306.0), 0.0), Some(306.0));
+        assert_eq!(ramp_target_n(&c, Some(306.0), 2.0), Some(172.0));
+        assert_eq!(ramp_target_n(&c, Some(306.0), 4.0), Some(38.0));
+        assert_eq!(ramp_target_n(&c, Some(306.0), 9.0), Some(38.0));
+        c.normal_force = None;
+        assert_eq!(ramp_target_n(&c, Some(306.0), 1.0), None);
     }
 }
