@@ -134,3 +134,22 @@ fn the_paper_plan_completes_within_the_acceptance_figures() {
     }
     assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
 }
+
+#[test]
+fn the_steep_slope_plan_completes_with_the_hand_on_the_rail() {
+    // The committed steep-slope plan (left foot onto the ramp, right hand onto the rail, right
+    // foot onto the ramp) runs to its end in simulation: every state done, no fall, the online
+    // Chebyshev QP feasible every cycle, and the hand's measured normal force never past the
+    // plan's 150 N bound by more than the executor's 20 N tolerance (which would stop it).
+    let (o, v) = run_plan("plans/steep-slope.plan.json", "steep", &[]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
+    assert_eq!(v["outcome"]["outcome"], "completed", "{out}");
+    let states = v["states"].as_array().expect("states");
+    assert_eq!(states.len(), 6, "{out}");
+    for s in states {
+        assert_eq!(s["result"], "done", "{s}\n{out}");
+    }
+    assert_eq!(v["fall"]["fell"], false, "{out}");
+    assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
+}

@@ -66,6 +66,47 @@ fn the_paper_experiment_is_planned_validated_and_equals_the_committed_plan() {
         .filter(|s| s["kind"] == "slide")
         .count();
     assert_eq!(slides, 3, "co-wiping, shuffle back, shuffle forward");
+    // A hand that never touched anything swings from where the start posture holds it (the
+    // executor keeps it there): each hand's first swing starts at its pose in the first state's
+    // whole-body configuration, computed here by `planner validate`'s IK and forward kinematics.
+    let loaded = planner::plan::load_plan_file(&workspace_root().join(PAPER_PLAN)).unwrap();
+    let robot = planner::robot::load_robot(
+        &planner::robot::description_file(&workspace_root().join("environments/robots/hrp4"))
+            .unwrap(),
+        &planner::robot::LoadOptions::default(),
+    )
+    .unwrap();
+    let q0 = executor::execution::first_state_configuration(&robot, &loaded).unwrap();
+    let mut data = planner::robot::RobotData::new(&robot.model);
+    planner::robot::forward_kinematics(&robot.model, &mut data, &q0);
+    for hand in ["RightHandPad", "LeftHandBlock"] {
+        let first = plan["states"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find_map(|s| {
+                s["trajectories"]
+                    .as_array()?
+                    .iter()
+                    .find(|t| t["contact"] == hand)
+                    .map(|t| t["waypoints"][0]["position_world_m"].clone())
+            })
+            .unwrap();
+        let start: Vec<f64> = first
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let id = robot.model.frame_id(hand).unwrap();
+        let at = data.pose_world_frame[id.0].translation.vector;
+        let d = ((start[0] - at.x).powi(2) + (start[1] - at.y).powi(2) + (start[2] - at.z).powi(2))
+            .sqrt();
+        assert!(
+            d < 0.01,
+            "{hand}: swing starts {d} m from its start-posture pose"
+        );
+    }
 }
 
 #[test]
@@ -152,6 +193,16 @@ fn the_steep_slope_needs_the_handrail_and_the_planner_adds_it() {
     assert_eq!(on("LeftFoot").as_deref(), Some("ramp"));
     assert_eq!(on("RightFoot").as_deref(), Some("ramp"));
     assert_eq!(on("RightHandPad").as_deref(), Some("handrail"));
+    // The hand carries at most the scenario's 150 N (limb_max_normal_force_n) in every state.
+    for s in plan["states"].as_array().unwrap() {
+        for c in s["contacts"].as_array().unwrap() {
+            if c["name"] == "RightHandPad" {
+                assert_eq!(c["normal_force_bounds_n"]["max"].as_f64(), Some(150.0));
+                let f_n = c["force_target_local_n"][2].as_f64().unwrap();
+                assert!(f_n <= 150.0 + 1e-6, "{}: {f_n} N", s["name"]);
+            }
+        }
+    }
     // Independent check of the scenario's premise: the same two feet alone, CoM free, do not
     // balance (the Chebyshev QP's largest radius is negative: exit 1, INFEASIBLE).
     let feet: Vec<Value> = last["contacts"]

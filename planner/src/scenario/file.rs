@@ -40,6 +40,11 @@ pub struct ScenarioFile {
     /// "RightHandPad"`); the start contacts' limbs map to their names without being listed.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub limb_surfaces: BTreeMap<String, String>,
+    /// The largest normal force a limb the search places may carry, N (e.g. `"right_hand":
+    /// 150.0`): the bound of its contacts in the Chebyshev QP. A stand-in for the joint-torque
+    /// check the planner does not make: statics alone let the steep slope's hand carry 263 N.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub limb_max_normal_force_n: BTreeMap<String, f64>,
     /// Settings of `planner plan`'s search (all optional, defaults in `planner::search`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planning: Option<PlanningFile>,
@@ -194,6 +199,22 @@ impl ScenarioFile {
                 return Err(InvalidValue::new(
                     format!("limb_surfaces.{limb}"),
                     "must name a contact surface of the robot",
+                ));
+            }
+        }
+        for (limb, max_n) in &self.limb_max_normal_force_n {
+            if !(max_n.is_finite() && *max_n > 0.0) {
+                return Err(InvalidValue::new(
+                    format!("limb_max_normal_force_n.{limb}"),
+                    format!("must be a finite force > 0 N, got {max_n}"),
+                ));
+            }
+            let known = self.limb_surfaces.contains_key(limb)
+                || self.start.contacts.iter().any(|c| &c.contact.limb == limb);
+            if !known {
+                return Err(InvalidValue::new(
+                    format!("limb_max_normal_force_n.{limb}"),
+                    "not a limb of limb_surfaces or of the start contacts",
                 ));
             }
         }

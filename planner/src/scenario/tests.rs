@@ -97,6 +97,29 @@ fn errors_name_file_position_and_field() {
         m.contains("start.contacts[0].contact.half_extents_m[1]"),
         "{m}"
     );
+    // A limb's force bound: positive and finite, and of a limb the scenario knows.
+    let with_bound = |bound: &str| {
+        text.replacen(
+            "\"limb_surfaces\":",
+            &format!("\"limb_max_normal_force_n\": {{ {bound} }}, \"limb_surfaces\":"),
+            1,
+        )
+    };
+    let ok = parse_scenario_json(&with_bound("\"right_hand\": 150.0"), Path::new("x"))
+        .expect("a bound on a placed limb loads");
+    assert_eq!(ok.file.limb_max_normal_force_n["right_hand"], 150.0);
+    let m = message(&with_bound("\"right_hand\": -5.0"));
+    assert!(
+        m.contains("limb_max_normal_force_n.right_hand") && m.contains("-5"),
+        "{m}"
+    );
+    let m = message(&with_bound("\"right_hand\": 0.0"));
+    assert!(m.contains("limb_max_normal_force_n.right_hand"), "{m}");
+    let m = message(&with_bound("\"tail\": 100.0"));
+    assert!(
+        m.contains("limb_max_normal_force_n.tail") && m.contains("not a limb"),
+        "{m}"
+    );
 }
 
 #[test]

@@ -11,7 +11,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::checks::{Blocked, Checker, StateSpec};
 use super::moves::{candidates_on, Move, MoveRunner};
-use super::node::{Node, NodeContact};
+use super::node::{FreeLimb, Node, NodeContact};
 use super::settings::SearchSettings;
 use crate::plan::{Completion, PlanState, StateKind};
 use crate::scenario::{Scenario, TaskFile};
@@ -428,11 +428,25 @@ impl<'a> Search<'_, 'a> {
             .checker
             .finish(&contacts, com.coords.into(), &[], spec)?;
         self.stats.stance_checks += f.stance_checks;
+        let mut idle_limbs = Vec::new();
+        for (limb, (surface_name, _)) in self.runner.limb_surfaces.iter() {
+            if f.contacts.iter().any(|c| &c.limb == limb) {
+                continue;
+            }
+            if let Some(pose_world_patch) = self.runner.checker.surface_pose(&f.q, surface_name) {
+                idle_limbs.push(FreeLimb {
+                    limb: limb.clone(),
+                    surface_name: surface_name.clone(),
+                    pose_world_patch,
+                });
+            }
+        }
         let mut node = Node {
             contacts: f.contacts,
             com_world_m: f.com_world_m,
             q: f.q,
             free_limbs: Vec::new(),
+            idle_limbs,
             step: 0,
             done: 0,
             states: vec![f.state],

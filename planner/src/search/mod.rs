@@ -165,6 +165,7 @@ pub fn plan_scenario(
     let runner = MoveRunner {
         checker: &mut checker,
         limb_surfaces: &limb_surfaces,
+        limb_max_normal_force_n: &scenario.file.limb_max_normal_force_n,
     };
     let mut search = Search {
         scenario,

@@ -11,6 +11,7 @@ use super::checks::{Blocked, Checker, StateSpec};
 use super::node::{FreeLimb, Node, NodeContact};
 use crate::plan::{Completion, NormalForceTarget, StateKind};
 use crate::scenario::{Rotation, SlideFile, Surface, WipeCircleFile};
+use crate::stance::NormalForceFile;
 use crate::timing::{
     reach, reach_from_standoff, swing, time_path, ArcLengthPath, CirclePath, DurationGoal,
     LinePath, TimingOptions,
@@ -143,6 +144,8 @@ impl Move {
 pub struct MoveRunner<'c, 'a> {
     pub checker: &'c mut Checker<'a>,
     pub limb_surfaces: &'c std::collections::BTreeMap<String, (String, [f64; 2])>,
+    /// The scenario's `limb_max_normal_force_n`: the upper bound of a placed limb's contacts.
+    pub limb_max_normal_force_n: &'c std::collections::BTreeMap<String, f64>,
 }
 
 /// The result of a move: its states and the node after it.
@@ -300,16 +303,23 @@ impl MoveRunner<'_, '_> {
                         detail: format!("{limb} has no robot contact surface (limb_surfaces)"),
                     });
                 };
-                // A limb the search released swings from where it was lifted to; a limb free
-                // from the start, from its posture's pose.
-                let start = match node.free_limbs.iter().find(|l| l.limb == *limb) {
-                    Some(l) => l.pose_world_patch,
-                    None => self
+                // A limb the search released swings from where it was lifted to; a limb that
+                // never touched anything, from its pose in the start posture (where the executor
+                // holds it: from the last state's IK posture instead, the steep slope's hand
+                // swing started 21–44 cm behind the robot, and the executor's move there shook
+                // it off balance); otherwise from its posture's pose.
+                let start = match (
+                    node.free_limbs.iter().find(|l| l.limb == *limb),
+                    node.idle_limbs.iter().find(|l| l.limb == *limb),
+                ) {
+                    (Some(l), _) | (None, Some(l)) => l.pose_world_patch,
+                    (None, None) => self
                         .checker
                         .surface_pose(&node.q, name)
                         .unwrap_or(*pose_world_patch),
                 };
                 child.free_limbs.retain(|l| l.limb != *limb);
+                child.idle_limbs.retain(|l| l.limb != *limb);
                 let end = NodeContact::canonical_pose(pose_world_patch);
                 let s = self.settings().clone();
                 let new_contact = NodeContact {
@@ -319,7 +329,12 @@ impl MoveRunner<'_, '_> {
                     pose_world_patch: end,
                     half_extents_m: *half,
                     friction: surfaces[*surface].friction,
-                    bounds_n: None,
+                    bounds_n: self.limb_max_normal_force_n.get(limb).map(|&max_n| {
+                        NormalForceFile {
+                            min: 0.0,
+                            max: Some(max_n),
+                        }
+                    }),
                     sliding: false,
                     regulated: None,
                     force_local_n: [0.0; 3],

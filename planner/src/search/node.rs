@@ -119,6 +119,9 @@ pub struct Node {
     /// Limbs released by the last state, if it was a removal (a limb free for longer is
     /// placed by the IK).
     pub free_limbs: Vec<FreeLimb>,
+    /// Limbs with a contact surface that have not touched anything yet, at their pose in the
+    /// start posture: the executor holds such a limb there, in the world, until its swing.
+    pub idle_limbs: Vec<FreeLimb>,
     /// Index of the goal step being worked on (`goal.len()`: done).
     pub step: usize,
     /// Tasks of the current step already achieved (bit i: task i).
