@@ -49,6 +49,19 @@ fn run_plan(plan: &str, name: &str, extra: &[&str]) -> (Output, serde_json::Valu
     (o, v)
 }
 
+/// Asserts that a run completed: exit 0, outcome `completed`, every state done, no fall.
+/// Returns the run's stdout for further messages.
+fn assert_completed(o: &Output, v: &serde_json::Value) -> String {
+    let out = stdout(o);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(o));
+    assert_eq!(v["outcome"]["outcome"], "completed", "{out}");
+    for s in v["states"].as_array().expect("states") {
+        assert_eq!(s["result"], "done", "{s}\n{out}");
+    }
+    assert_eq!(v["fall"]["fell"], false, "{out}");
+    out
+}
+
 fn state_result<'a>(v: &'a serde_json::Value, name: &str) -> &'a str {
     v["states"]
         .as_array()
@@ -106,13 +119,7 @@ fn the_paper_plan_completes_within_the_acceptance_figures() {
     // force RMS ≤ 1.5 N at 15 N / 10 N and circle RMS ≤ 1 cm; friction estimates within 10 %
     // of the simulated μ; the shuffle done; the online Chebyshev QP feasible every cycle.
     let (o, v) = run_plan("plans/paper-experiment.plan.json", "paper", &[]);
-    let out = stdout(&o);
-    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
-    assert_eq!(v["outcome"]["outcome"], "completed", "{out}");
-    for s in v["states"].as_array().expect("states") {
-        assert_eq!(s["result"], "done", "{s}\n{out}");
-    }
-    assert_eq!(v["fall"]["fell"], false, "{out}");
+    let out = assert_completed(&o, &v);
     let wipe = "07_co_wiping_slide_right_hand_and_left_hand";
     for hand in ["LeftHandBlock", "RightHandPad"] {
         let rms = force_rms_n(&v, wipe, hand);
@@ -142,14 +149,7 @@ fn the_steep_slope_plan_completes_with_the_hand_on_the_rail() {
     // Chebyshev QP feasible every cycle, and the hand's measured normal force never past the
     // plan's 150 N bound by more than the executor's 20 N tolerance (which would stop it).
     let (o, v) = run_plan("plans/steep-slope.plan.json", "steep", &[]);
-    let out = stdout(&o);
-    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
-    assert_eq!(v["outcome"]["outcome"], "completed", "{out}");
-    let states = v["states"].as_array().expect("states");
-    assert_eq!(states.len(), 6, "{out}");
-    for s in states {
-        assert_eq!(s["result"], "done", "{s}\n{out}");
-    }
-    assert_eq!(v["fall"]["fell"], false, "{out}");
+    let out = assert_completed(&o, &v);
+    assert_eq!(v["states"].as_array().expect("states").len(), 6, "{out}");
     assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
 }

@@ -15,7 +15,7 @@ use super::balance::{BalanceContactInput, OnlineBalance};
 use super::error::ControlError;
 use super::estimator::{Anchor, PatchWrench, StateEstimator};
 use super::friction::FrictionEstimator;
-use super::fsm::{normal_force_target_n, sample_trajectory, FsmStatus, PlanRunner};
+use super::fsm::{sample_trajectory, FsmStatus, PlanRunner};
 use super::output::{
     BalanceReport, ContactReport, ContactRole, CycleOutput, CycleStatus, StageTimings,
 };
@@ -1443,24 +1443,21 @@ fn put_report(list: &mut Vec<ContactReport>, n: &mut usize, name: &str, mut repo
     *n += 1;
 }
 
-/// The normal admittance gain of a contact regulated to `f_target` N: `force_admittance_mps_per_n`
-/// scaled by `admittance_force_scale_n / |f_target|` above the scale (see the setting).
-/// The regulated normal force of `c` at `t_state`: the plan's ramp ([`normal_force_target_n`]),
-/// started from `from_measured_n`, the force measured at the state's entry, when given. The
-/// plan's `from_n` is the balance's force at the end of the previous state; a held foot's
-/// actual load differs by what the closed chain gives it (the corridor's left foot carried
-/// 306 N against the plan's 294 N), and a ramp from the plan's value began with its error
-/// already near the safety band.
+/// The regulated normal force of `c` at `t_state`: the plan's ramp, started from
+/// `from_measured_n`, the force measured at the state's entry, when given. The plan's `from_n`
+/// is the balance's force at the end of the previous state; a held foot's actual load differs
+/// by what the closed chain gives it (the corridor's left foot carried 306 N against the plan's
+/// 294 N), and a ramp from the plan's value began with its error already near the safety band.
 fn ramp_target_n(c: &PlanContact, from_measured_n: Option<f64>, t_state: f64) -> Option<f64> {
     let t = c.normal_force.as_ref()?;
-    match from_measured_n {
-        Some(f0) if t.ramp_duration_s > 0.0 && t_state < t.ramp_duration_s => {
-            Some(f0 + (t.target_n - f0) * (t_state / t.ramp_duration_s).max(0.0))
-        }
-        _ => normal_force_target_n(c, t_state),
-    }
+    Some(match from_measured_n {
+        Some(f0) => t.ramped_from_n(f0, t_state),
+        None => t.at_n(t_state),
+    })
 }
 
+/// The normal admittance gain of a contact regulated to `f_target` N: `force_admittance_mps_per_n`
+/// scaled by `admittance_force_scale_n / |f_target|` above the scale (see the setting).
 fn regulated_admittance_gain(s: &ControllerSettings, f_target: f64) -> f64 {
     s.force_admittance_mps_per_n * (s.admittance_force_scale_n / f_target.abs()).min(1.0)
 }

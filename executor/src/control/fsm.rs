@@ -82,13 +82,7 @@ pub fn sample_trajectory(t: &Trajectory, time_s: f64) -> TrajectorySample {
 /// The regulated normal force of `c` at `time_s` from the start of its state (linear ramp from
 /// `from_n` over `ramp_duration_s`, then held), N; `None` when the force is not regulated.
 pub fn normal_force_target_n(c: &PlanContact, time_s: f64) -> Option<f64> {
-    c.normal_force.as_ref().map(|t| {
-        if t.ramp_duration_s <= 0.0 || time_s >= t.ramp_duration_s {
-            t.target_n
-        } else {
-            t.start_n() + (t.target_n - t.start_n()) * (time_s / t.ramp_duration_s).max(0.0)
-        }
-    })
+    c.normal_force.as_ref().map(|t| t.at_n(time_s))
 }
 
 /// What the runner knows about each state beyond the plan: which contacts it adds and removes.

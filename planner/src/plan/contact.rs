@@ -77,6 +77,21 @@ impl NormalForceTarget {
     pub fn start_n(&self) -> f64 {
         self.from_n.unwrap_or(self.target_n)
     }
+
+    /// The regulated force `time_s` into the state, N: the linear ramp from [`Self::start_n`]
+    /// over `ramp_duration_s`, then the target.
+    pub fn at_n(&self, time_s: f64) -> f64 {
+        self.ramped_from_n(self.start_n(), time_s)
+    }
+
+    /// [`Self::at_n`] with the ramp starting from `start_n` instead (e.g. a measured force).
+    pub fn ramped_from_n(&self, start_n: f64, time_s: f64) -> f64 {
+        if self.ramp_duration_s <= 0.0 || time_s >= self.ramp_duration_s {
+            self.target_n
+        } else {
+            start_n + (self.target_n - start_n) * (time_s / self.ramp_duration_s).max(0.0)
+        }
+    }
 }
 
 impl PlanContact {

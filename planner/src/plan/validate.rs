@@ -412,13 +412,7 @@ impl BalanceChecker {
 
 /// The regulated normal force of `c` at `time_s` from the start of the state, N.
 fn regulated_force_n(c: &PlanContact, time_s: f64) -> Option<f64> {
-    c.normal_force.as_ref().map(|t| {
-        if t.ramp_duration_s <= 0.0 || time_s >= t.ramp_duration_s {
-            t.target_n
-        } else {
-            t.start_n() + (t.target_n - t.start_n()) * time_s / t.ramp_duration_s
-        }
-    })
+    c.normal_force.as_ref().map(|t| t.at_n(time_s))
 }
 
 /// Pose and velocity (world, m/s) of a trajectory at `time_s`: linear between waypoints, the

@@ -175,16 +175,9 @@ impl<'a> Checker<'a> {
         })
     }
 
-    /// The regulated band of `c` at `time_s` from the start of a state.
-    fn band(&self, c: &NodeContact, time_s: f64) -> Option<(f64, f64, f64)> {
-        c.regulated.map(|t| {
-            let f = if t.ramp_duration_s <= 0.0 || time_s >= t.ramp_duration_s {
-                t.target_n
-            } else {
-                t.start_n() + (t.target_n - t.start_n()) * time_s / t.ramp_duration_s
-            };
-            (f - t.tolerance_n, f + t.tolerance_n, f)
-        })
+    /// The regulated force of `c` at `time_s` from the start of a state and its tolerance, N.
+    fn band(&self, c: &NodeContact, time_s: f64) -> Option<(f64, f64)> {
+        c.regulated.map(|t| (t.at_n(time_s), t.tolerance_n))
     }
 
     /// The balance contacts of `contacts` at `time_s`, sliding ones moving along `trajectories`.
@@ -210,12 +203,12 @@ impl<'a> Checker<'a> {
                     let v = pose.rotation.inverse() * v_world;
                     let v = Vector2::new(v.x, v.y);
                     if v.norm() >= MIN_SLIDING_SPEED_MPS {
-                        let f_n = band.map_or(c.force_local_n[2], |b| b.2);
+                        let f_n = band.map_or(c.force_local_n[2], |(f, _)| f);
                         sliding = Some((v, f_n));
                     }
                 }
             }
-            out.push(c.to_contact(&pose, band.map(|(_, hi, f)| (f, hi - f)), sliding)?);
+            out.push(c.to_contact(&pose, band, sliding)?);
         }
         Ok(out)
     }
