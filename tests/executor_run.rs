@@ -1,11 +1,11 @@
 //! End-to-end tests of `executor run` on the rapier simulator: the hand-written example plan
-//! (`planner/src/plan/testdata/example.plan.json`, HRP-4) and the committed paper plan
-//! (`plans/paper-experiment.plan.json`) executed by the whole-body admittance controller, their
-//! logs read back by `executor summary --json`.
+//! (`planner/src/plan/testdata/example.plan.json`, HRP-4) and every committed plan in `plans/`
+//! (paper experiment, steep slope, narrow corridor) executed by the whole-body admittance
+//! controller, their logs read back by `executor summary --json`.
 //!
 //! The example runs simulate 15–18 s of physics (1 ms steps, 10 PGS sweeps) in about as much
-//! wall time with the workspace's optimised dev profile; the paper plan 75 s (about as much
-//! again): no `--release` needed.
+//! wall time with the workspace's optimised dev profile; the paper plan 68 s, the corridor 35 s
+//! and the steep slope 24 s: no `--release` needed.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -152,4 +152,35 @@ fn the_steep_slope_plan_completes_with_the_hand_on_the_rail() {
     let out = assert_completed(&o, &v);
     assert_eq!(v["states"].as_array().expect("states").len(), 6, "{out}");
     assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
+}
+
+#[test]
+fn the_corridor_plan_completes_by_sliding_both_feet_between_the_braced_hands() {
+    // The committed corridor plan (both hands braced on the walls, each foot unloaded to 38 N and
+    // slid 0.30 m along the floor between the ledges) runs to its end in simulation: every state
+    // done, no fall, the online Chebyshev QP feasible every cycle, each slide within 1 cm of its
+    // trajectory, and each foot's friction estimate within 10 % of the floor's simulated μ.
+    let (o, v) = run_plan("plans/narrow-corridor.plan.json", "corridor", &[]);
+    let out = assert_completed(&o, &v);
+    assert_eq!(v["states"].as_array().expect("states").len(), 19, "{out}");
+    assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
+    let slides: Vec<_> = v["trajectory"]
+        .as_array()
+        .expect("trajectory")
+        .iter()
+        .filter(|t| t["motion"] == "slide")
+        .collect();
+    for foot in ["RightFoot", "LeftFoot"] {
+        assert!(slides.iter().any(|t| t["contact"] == foot), "{foot}: {out}");
+    }
+    for t in &slides {
+        let rms = t["rms_error_m"].as_f64().expect("rms");
+        assert!(rms <= 0.01, "{t}\n{out}");
+    }
+    let friction = v["friction"].as_array().expect("friction");
+    assert_eq!(friction.len(), 2, "{friction:?}");
+    for f in friction {
+        let e = f["relative_error"].as_f64().expect("error");
+        assert!(e.abs() <= 0.10, "{f}");
+    }
 }
