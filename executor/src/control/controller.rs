@@ -118,6 +118,10 @@ pub struct Controller {
     ramp_from_n: Vec<Option<f64>>,
     /// The base orientation of the first cycle, the base-orientation task's reference.
     base_reference: Option<nalgebra::UnitQuaternion<f64>>,
+    /// The description's `torso_link`, whose tilt the torso task holds.
+    torso: Option<FrameId>,
+    /// The torso's orientation of the first cycle, the torso task's reference.
+    torso_reference: Option<nalgebra::UnitQuaternion<f64>>,
     /// The state whose entry offsets were taken.
     entered: Option<usize>,
     /// The CoM the CoM task tracks: the Chebyshev CoM, approached at a bounded speed.
@@ -186,6 +190,15 @@ impl Controller {
                 sensor,
             });
         }
+        let torso = match &description.torso_link {
+            Some(link) => Some(model.frame_id(link).ok_or_else(|| {
+                ControlError::invalid(
+                    format!("robot torso_link `{link}`"),
+                    "not a frame of the model",
+                )
+            })?),
+            None => None,
+        };
         let mut slots = Vec::new();
         for (i, state) in plan.plan.states.iter().enumerate() {
             let mut row = Vec::new();
@@ -292,6 +305,8 @@ impl Controller {
             release_shift_m: None,
             release_progress: 0.0,
             base_reference: None,
+            torso,
+            torso_reference: None,
             model: model.clone(),
             plan,
             settings,
@@ -770,6 +785,21 @@ impl Controller {
             &[w_base.x, w_base.y, w_base.z],
             &[s.base_orientation_weight; 3],
         );
+        // Torso tilt: ω_world* = K log(R_ref R_torsoᵀ) on the world roll and pitch rows only; the
+        // yaw stays free (the co-wiping turns the chest by ±0.7 rad).
+        if let Some(torso) = self.torso.filter(|_| s.torso_tilt_weight > 0.0) {
+            frame_jacobian(&self.model, self.estimator.data(), torso, &mut self.jac);
+            let rotation = self.estimator.data().pose_world_frame[torso.0].rotation;
+            let reference = *self.torso_reference.get_or_insert(rotation);
+            let w = ((reference * rotation.inverse()).scaled_axis() * s.trajectory_gain_per_s)
+                .cap_magnitude(s.max_tracking_angular_speed_radps);
+            let tilt = s.torso_tilt_weight;
+            self.wbc.add_task_rows(
+                &self.jac,
+                &[0.0, 0.0, 0.0, w.x, w.y, 0.0],
+                &[0.0, 0.0, 0.0, tilt, tilt, 0.0],
+            );
+        }
         // The reports are written in place (their names reuse their buffers).
         let mut n_reports = 0;
         for (k, c) in state.contacts.iter().enumerate() {

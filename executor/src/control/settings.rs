@@ -50,6 +50,12 @@ pub struct ControllerSettings {
     /// Weight of the base-orientation task (keep the pelvis at its orientation of the first
     /// cycle: a reach bends the joints, not the whole body).
     pub base_orientation_weight: f64,
+    /// Weight of the torso task: the roll and pitch of the description's `torso_link` held at
+    /// their values of the first cycle, its yaw free (0 disables it). Without it the chest
+    /// pitch is the CoM task's cheapest joint: in simulation the paper plan's CHEST_P swung
+    /// between its −0.17 rad limit and 0.85 rad, the corridor's to 0.98 rad; at weight 1 they
+    /// stay within −0.13…0.14 and 0.10…0.16 rad (at 10 the paper's co-wiping hand lost its force).
+    pub torso_tilt_weight: f64,
     /// Weight of the pose hold of limbs without a contact in the state.
     pub free_limb_weight: f64,
     /// Regularisation `λ ‖v‖²` of every velocity (keeps the QP strictly convex).
@@ -160,6 +166,7 @@ impl Default for ControllerSettings {
             posture_weight: 0.1,
             free_limb_weight: 10.0,
             base_orientation_weight: 10.0,
+            torso_tilt_weight: 1.0,
             velocity_regularization: 1e-3,
             velocity_limit_fraction: 0.8,
             joint_limit_gain_per_s: 5.0,
@@ -260,6 +267,7 @@ impl ControllerSettings {
             }
         }
         let non_negative = [
+            ("torso_tilt_weight", self.torso_tilt_weight),
             ("position_limit_margin_rad", self.position_limit_margin_rad),
             (
                 "friction_min_normal_force_n",

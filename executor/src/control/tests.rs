@@ -691,3 +691,52 @@ fn a_sliding_contact_whose_sensor_goes_silent_stops_the_motion() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn the_torso_task_keeps_the_chest_upright_while_the_hand_reaches_and_wipes() {
+    // The example plan (the right hand to the board, pressed to 15 N, a 5 cm circle wiped) on
+    // the kinematic robot, with and without the torso task. The torso's tilt (the angle of its
+    // z axis from its start, from the robot's own kinematics, not the controller's estimate) is
+    // taken every cycle: without the task the chest pitch, the CoM's and the reach's cheapest
+    // joint, tilts the torso by 0.17 rad; with it the tilt stays under 0.05 rad (0.03 measured).
+    // Both runs complete.
+    let run_with = |torso_tilt_weight: f64| {
+        let plan = example_plan();
+        let mut kinematic = robot_for(&plan, vec![board(&plan, 1.0, 2e4)]);
+        let robot = hrp4();
+        let model = &robot.model;
+        let torso = model.frame_id("torso").expect("torso link");
+        let mut data = planner::robot::RobotData::new(model);
+        let mut tilt_of = |q: &nalgebra::DVector<f64>| {
+            planner::robot::forward_kinematics(model, &mut data, q);
+            data.pose_world_frame(torso).rotation * nalgebra::Vector3::z()
+        };
+        let z_start = tilt_of(kinematic.q());
+        let settings = ControllerSettings {
+            torso_tilt_weight,
+            ..ControllerSettings::default()
+        };
+        let mut controller = controller_for(plan, settings);
+        let mut max_tilt = 0.0_f64;
+        let summary = run(
+            &mut kinematic,
+            &mut controller,
+            &RunOptions {
+                hold_after_end_s: 0.0,
+                max_duration_s: 60.0,
+            },
+            |_, _, r| {
+                max_tilt = max_tilt.max(tilt_of(r.q()).angle(&z_start));
+                true
+            },
+        )
+        .expect("run");
+        assert_eq!(summary.status, CycleStatus::Completed, "{summary:?}");
+        max_tilt
+    };
+    let held = run_with(ControllerSettings::default().torso_tilt_weight);
+    let free = run_with(0.0);
+    println!("largest torso tilt {held:.4} rad with the task, {free:.4} rad without");
+    assert!(held < 0.05, "{held}");
+    assert!(free > 3.0 * held, "{free}");
+}

@@ -101,6 +101,10 @@ pub struct RobotDescription {
     /// holds them at their half-sitting value). Absent: the model's order.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_joint_order: Option<Vec<String>>,
+    /// The upper-body link whose tilt (roll and pitch in the world) the executor holds at its
+    /// start value. Absent: no torso task.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torso_link: Option<String>,
 }
 
 /// Format tag this code reads.
@@ -249,6 +253,15 @@ impl RobotDescription {
                 return Err(Self::invalid(
                     file,
                     format!("collision_ignore [{a}, {b}]"),
+                    "unknown link",
+                ));
+            }
+        }
+        if let Some(torso) = &self.torso_link {
+            if model.frame_id(torso).is_none() {
+                return Err(Self::invalid(
+                    file,
+                    format!("torso_link `{torso}`"),
                     "unknown link",
                 ));
             }
@@ -415,6 +428,17 @@ mod tests {
             RobotError::Invalid { element, .. } => {
                 assert_eq!(element, "half_sitting_rad `R_KNEE_P`")
             }
+            other => panic!("{other}"),
+        }
+        // So is a torso link the model does not have.
+        let bad = text.replace("\"torso_link\": \"torso\"", "\"torso_link\": \"chest\"");
+        assert_ne!(bad, text, "the shipped description names its torso link");
+        let path = good.with_file_name(format!("bad-torso-{}.robot.json", std::process::id()));
+        std::fs::write(&path, bad).expect("write");
+        let result = load_robot(&path, &LoadOptions::default());
+        let _ = std::fs::remove_file(&path);
+        match result.unwrap_err() {
+            RobotError::Invalid { element, .. } => assert_eq!(element, "torso_link `chest`"),
             other => panic!("{other}"),
         }
         let _ = std::fs::remove_dir_all(&dir);
