@@ -62,16 +62,6 @@ fn assert_completed(o: &Output, v: &serde_json::Value) -> String {
     out
 }
 
-fn state_result<'a>(v: &'a serde_json::Value, name: &str) -> &'a str {
-    v["states"]
-        .as_array()
-        .expect("states")
-        .iter()
-        .find(|s| s["name"] == name)
-        .and_then(|s| s["result"].as_str())
-        .unwrap_or_else(|| panic!("no state {name} in {v}"))
-}
-
 fn force_rms_n(v: &serde_json::Value, state: &str, contact: &str) -> f64 {
     v["normal_force"]
         .as_array()
@@ -83,19 +73,22 @@ fn force_rms_n(v: &serde_json::Value, state: &str, contact: &str) -> f64 {
 }
 
 #[test]
-fn the_right_hand_swings_to_the_board_lands_and_is_pressed_at_15_n() {
+fn the_example_plan_completes_its_swing_press_and_wipe() {
     let (o, v) = run_example("nominal", &[]);
-    let out = stdout(&o);
     // The swing starts 0.5 m from the plan's start (the arm's rest pose is behind the board's
-    // plane): it must reach the board without catching its edge and land at 10 N.
-    assert_eq!(state_result(&v, "stand"), "done", "{out}");
-    assert_eq!(state_result(&v, "right_hand_to_board"), "done", "{out}");
-    assert_eq!(state_result(&v, "press_right_hand"), "done", "{out}");
-    assert_eq!(state_result(&v, "right_hand_to_sliding"), "done", "{out}");
+    // plane): it must reach the board without catching its edge and land at 10 N; then the press
+    // to 15 N, the wipe of a 5 cm circle, the release.
+    let out = assert_completed(&o, &v);
     // The ramp to 15 N tracked by the normal admittance on the simulated F/T sensor.
     let rms = force_rms_n(&v, "press_right_hand", "RightHandPad");
     assert!(rms < 2.0, "press RMS {rms} N\n{out}");
-    assert_eq!(v["fall"]["fell"], false, "{out}");
+    let rms = force_rms_n(&v, "wipe_circle", "RightHandPad");
+    assert!(rms < 1.5, "wipe RMS {rms} N\n{out}");
+    // The board's μ = 1 seen by the estimator while wiping (the safety trips 15 % below it).
+    let friction = v["friction"].as_array().expect("friction");
+    assert_eq!(friction.len(), 1, "{friction:?}");
+    let e = friction[0]["relative_error"].as_f64().expect("error");
+    assert!(e.abs() <= 0.10, "{friction:?}");
     assert!(v["fall"]["max_tilt_rad"].as_f64().unwrap() < 0.1, "{out}");
 }
 
