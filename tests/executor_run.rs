@@ -177,3 +177,25 @@ fn the_corridor_plan_completes_by_sliding_both_feet_between_the_braced_hands() {
         assert!(e.abs() <= 0.10, "{f}");
     }
 }
+
+#[test]
+fn a_floor_more_slippery_than_planned_stops_the_corridor_in_its_first_slide_not_a_fall() {
+    // The corridor plan assumes μ = 0.5 on the floor; the simulator gets 0.3. The sliding foot's
+    // friction estimate falls below 85 % of the plan's in the first slide: the controller stops
+    // and holds there (exit 1), and the robot does not fall.
+    let (o, v) = run_plan(
+        "plans/narrow-corridor.plan.json",
+        "corridor-slippery",
+        &["--friction", "floor=0.3"],
+    );
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}{}", stderr(&o));
+    assert_eq!(v["outcome"]["outcome"], "safety_stop", "{out}");
+    let reason = v["outcome"]["reason"].as_str().unwrap_or_default();
+    assert!(reason.contains("friction at RightFoot"), "{reason}");
+    assert_eq!(
+        v["outcome"]["state"], "05_advance_slide_right_foot",
+        "{out}"
+    );
+    assert_eq!(v["fall"]["fell"], false, "{out}");
+}
