@@ -62,6 +62,16 @@ fn assert_completed(o: &Output, v: &serde_json::Value) -> String {
     out
 }
 
+/// Asserts issue 5's "the CoM stays within the Chebyshev margin": at every evaluated cycle the
+/// measured CoM can be balanced by the cycle's contacts (radius ≥ 0 with the CoM held there).
+fn assert_com_within_the_margin(v: &serde_json::Value, out: &str) {
+    let m = &v["chebyshev"]["at_measured_com"];
+    assert_eq!(m["outside_cycles"], 0, "{m}\n{out}");
+    let cycles = m["cycles"].as_u64().expect("cycles");
+    let skipped = m["not_evaluated_cycles"].as_u64().expect("not evaluated");
+    assert!(cycles > 4 * skipped, "{m}\n{out}");
+}
+
 fn force_rms_n(v: &serde_json::Value, state: &str, contact: &str) -> f64 {
     v["normal_force"]
         .as_array()
@@ -133,6 +143,7 @@ fn the_paper_plan_completes_within_the_acceptance_figures() {
         assert!(e.abs() <= 0.10, "{f}");
     }
     assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
+    assert_com_within_the_margin(&v, &out);
 }
 
 #[test]
@@ -145,6 +156,7 @@ fn the_steep_slope_plan_completes_with_the_hand_on_the_rail() {
     let out = assert_completed(&o, &v);
     assert_eq!(v["states"].as_array().expect("states").len(), 6, "{out}");
     assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
+    assert_com_within_the_margin(&v, &out);
 }
 
 #[test]
@@ -157,6 +169,7 @@ fn the_corridor_plan_completes_by_sliding_both_feet_between_the_braced_hands() {
     let out = assert_completed(&o, &v);
     assert_eq!(v["states"].as_array().expect("states").len(), 19, "{out}");
     assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
+    assert_com_within_the_margin(&v, &out);
     let slides: Vec<_> = v["trajectory"]
         .as_array()
         .expect("trajectory")

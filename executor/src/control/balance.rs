@@ -41,6 +41,13 @@ pub struct OnlineBalance {
     new_signature: Vec<(usize, bool)>,
     /// The previous active set, the warm start.
     warm: Vec<usize>,
+    /// The balance of the last solve's contacts with the CoM held at a given point
+    /// ([`Self::radius_at`]): its own solver, result and warm start.
+    fixed_solver: ActiveSetSolver,
+    fixed_result: BalanceResult,
+    fixed_warm: Vec<usize>,
+    /// Whether the last `solve` kept the contact set and modes of the one before.
+    same_set: bool,
 }
 
 impl OnlineBalance {
@@ -61,6 +68,10 @@ impl OnlineBalance {
             signature: Vec::new(),
             new_signature: Vec::new(),
             warm: Vec::new(),
+            fixed_solver: ActiveSetSolver::default(),
+            fixed_result: BalanceResult::default(),
+            fixed_warm: Vec::new(),
+            same_set: false,
         })
     }
 
@@ -127,7 +138,8 @@ impl OnlineBalance {
                 .zip(&self.contacts)
                 .map(|(&m, c)| (ids[m], c.mode.is_sliding())),
         );
-        let warm = self.new_signature == self.signature && !self.result.active_set.is_empty();
+        self.same_set = self.new_signature == self.signature;
+        let warm = self.same_set && !self.result.active_set.is_empty();
         std::mem::swap(&mut self.signature, &mut self.new_signature);
         let stance = Stance::new(
             self.mass_kg,
@@ -145,6 +157,37 @@ impl OnlineBalance {
             &mut self.result,
         );
         Ok(&self.result)
+    }
+
+    /// The Chebyshev radius of the last [`Self::solve`]'s contacts with the CoM held at
+    /// `com_world` (eq. 31–37 with the CoM fixed): `r ≥ 0` when that CoM can be balanced by
+    /// them, negative by how far it is from balance. At the free solution's own CoM it equals
+    /// the free solution's radius (with `c` fixed the remaining problem is the same). `None`
+    /// when the QP has no solution (its equalities cannot hold, or the solver failed).
+    pub fn radius_at(
+        &mut self,
+        com_world: Point3<f64>,
+    ) -> Result<Option<f64>, planner::InvalidValue> {
+        let stance = Stance::new(
+            self.mass_kg,
+            self.gravity_world_mps2,
+            self.contacts.clone(),
+            ComConstraint::Fixed {
+                position_world: com_world,
+            },
+        )?;
+        let warm = self.same_set && !self.fixed_result.active_set.is_empty();
+        self.fixed_warm.clone_from(&self.fixed_result.active_set);
+        self.qp.solve_into(
+            &stance,
+            &mut self.fixed_solver,
+            warm.then_some(self.fixed_warm.as_slice()),
+            &mut self.fixed_result,
+        );
+        Ok(match self.fixed_result.status {
+            planner::balance::BalanceStatus::SolverFailed(_) => None,
+            _ => self.fixed_result.radius(),
+        })
     }
 }
 
@@ -212,5 +255,51 @@ mod tests {
         let r = b.solve(contacts, &members, &ids, &low, target).unwrap();
         let f = r.solution.as_ref().unwrap().contacts[hand].force_local_n;
         assert!((f.xy().norm() - 0.2 * 15.0).abs() < 1e-6, "{f}");
+    }
+
+    #[test]
+    fn the_radius_at_a_held_com_matches_the_free_solution_and_turns_negative_past_the_toes() {
+        // The example plan's `stand` (two flat feet, μ 0.5).
+        let plan = example().plan;
+        let state = &plan.states[0];
+        let contacts = &state.contacts;
+        let inputs: Vec<BalanceContactInput> = contacts
+            .iter()
+            .map(|c| BalanceContactInput {
+                pose_world_surface: c.pose_world_surface(),
+                friction: c.friction,
+                regulated_normal_force_n: None,
+                sliding_velocity_local_mps: None,
+            })
+            .collect();
+        let ids: Vec<usize> = (0..contacts.len()).collect();
+        let mut b = OnlineBalance::new(
+            ChebyshevSettings::default(),
+            plan.mass_kg,
+            Vector3::new(0.0, 0.0, -9.80665),
+        )
+        .unwrap();
+        let target = Point3::from(state.com_target_world_m);
+        let free = b.solve(contacts, &ids, &ids, &inputs, target).unwrap();
+        assert!(free.is_feasible());
+        let r_free = free.radius().unwrap();
+        let com = free.solution.as_ref().unwrap().com_world_m;
+        // With c fixed at the free optimum the rest of the problem is the free one's.
+        let r = b.radius_at(com).unwrap().unwrap();
+        assert!((r - r_free).abs() < 1e-6, "{r} vs {r_free}");
+        // 5 cm past the toes (feet 0.24 m long, centred on their patches) no force
+        // distribution balances the robot: the gravity moment exceeds what the soles' CoP can
+        // give (static balance needs the CoM over the support polygon).
+        let toes_x = contacts
+            .iter()
+            .map(|c| c.position_world_m[0] + c.half_extents_m[0])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let ahead = Point3::new(toes_x + 0.05, com.y, com.z);
+        let r = b.radius_at(ahead).unwrap().unwrap();
+        assert!(r < 0.0, "{r}");
+        // Just inside the toes the margin is positive but smaller than at the optimum.
+        let inside = Point3::new(toes_x - 0.02, com.y, com.z);
+        let r = b.radius_at(inside).unwrap().unwrap();
+        assert!(r > 0.0 && r < r_free, "{r} vs {r_free}");
     }
 }

@@ -258,6 +258,7 @@ impl Controller {
             balance: BalanceReport {
                 status: BalanceStatus::Marginal,
                 radius: f64::NAN,
+                radius_at_measured_com: f64::NAN,
                 iterations: 0,
             },
             contacts: Vec::new(),
@@ -647,6 +648,20 @@ impl Controller {
                 0,
                 com_plan.coords,
             ),
+        };
+        // The same contacts' margin at the measured CoM: whether the robot, where it is, stays
+        // within the balance region (issue 5's "the CoM stays within the Chebyshev margin").
+        // Not while a removed contact is still being unloaded: it carries weight until the CoM
+        // has moved over the others, and the balance set no longer has it.
+        let radius_at_measured_com = if radius.is_finite() && self.settling_since.is_none() {
+            let com = Point3::from(self.estimator.com_world_m());
+            self.balance
+                .radius_at(com)
+                .ok()
+                .flatten()
+                .unwrap_or(f64::NAN)
+        } else {
+            f64::NAN
         };
         // The CoM reference approaches the Chebyshev CoM at a bounded speed.
         let max_step = self.settings.com_reference_speed_mps * self.settings.control_period_s;
@@ -1147,6 +1162,7 @@ impl Controller {
         o.balance = BalanceReport {
             status: balance_status,
             radius,
+            radius_at_measured_com,
             iterations,
         };
         o.contacts.truncate(n_reports);

@@ -97,6 +97,9 @@ pub struct BalanceReport {
     pub status: BalanceStatus,
     /// Radius in units of the weight (`NaN` without a solution).
     pub radius: f64,
+    /// The radius of the same contacts with the CoM held where the estimator measures it:
+    /// `≥ 0` when the measured CoM can be balanced by them (`NaN` without a solution).
+    pub radius_at_measured_com: f64,
     pub iterations: usize,
 }
 

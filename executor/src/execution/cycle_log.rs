@@ -76,6 +76,8 @@ impl<'p> CycleLogger<'p> {
                 &BalanceRecord {
                     chebyshev_radius: out.balance.radius,
                     status: BalanceVerdict::from(out.balance.status),
+                    radius_at_measured_com: Some(out.balance.radius_at_measured_com)
+                        .filter(|r| r.is_finite()),
                 },
             )?;
         }

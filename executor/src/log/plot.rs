@@ -173,11 +173,16 @@ pub fn plot_log(file: &LogFile, dir: &Path) -> Result<Vec<PathBuf>, LogError> {
 
     if !log.balance.is_empty() {
         let radius = series_points(&log.balance, |r| r.chebyshev_radius);
+        // Gaps (NaN) where it was not evaluated: a removed contact still unloading.
+        let at_measured = series_points(&log.balance, |r| {
+            r.radius_at_measured_com.unwrap_or(f64::NAN)
+        });
         let panel = Panel {
             title: format!("{plan}: Chebyshev radius"),
             y_desc: "radius r (fraction of the weight)",
             curves: vec![
-                Curve::new("r", MEASURED, 2, radius),
+                Curve::new("r at the Chebyshev CoM", MEASURED, 2, radius),
+                Curve::new("r at the measured CoM", THIRD, 1, at_measured),
                 Curve::new(
                     "r = 0 (balance lost)",
                     TARGET,

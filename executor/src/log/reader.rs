@@ -341,6 +341,7 @@ mod tests {
             });
             let b = BalanceRecord {
                 chebyshev_radius: -0.01 * k,
+                radius_at_measured_com: Some(-0.02 * k),
                 status: if i == 0 {
                     BalanceVerdict::Feasible
                 } else {
@@ -509,6 +510,7 @@ mod tests {
                     &BalanceRecord {
                         chebyshev_radius: 0.02,
                         status: BalanceVerdict::Feasible,
+                        radius_at_measured_com: None,
                     },
                 )
                 .unwrap();
@@ -530,6 +532,7 @@ mod tests {
                 &BalanceRecord {
                     chebyshev_radius: 0.01,
                     status: BalanceVerdict::Feasible,
+                    radius_at_measured_com: None,
                 },
             )
             .unwrap();

@@ -113,6 +113,10 @@ pub struct BalanceRecord {
     /// negative: how far from balance).
     pub chebyshev_radius: f64,
     pub status: BalanceVerdict,
+    /// The radius of the same contacts with the CoM held at the measured CoM (negative: the
+    /// measured CoM is outside the region they can balance). Absent in older logs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_at_measured_com: Option<f64>,
 }
 log_record!(BalanceRecord, "Balance");
 

@@ -230,6 +230,7 @@ mod tests {
             &crate::log::records::BalanceRecord {
                 chebyshev_radius: 0.1,
                 status: crate::log::records::BalanceVerdict::Feasible,
+                radius_at_measured_com: None,
             },
         )
         .unwrap();

@@ -128,6 +128,27 @@ pub struct RadiusSummary {
     pub state: String,
     /// Cycles whose QP was not `feasible`.
     pub not_feasible_cycles: usize,
+    /// The smallest radius of the cycle's contacts with the CoM held at the measured CoM, and
+    /// when (`None` for logs without it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub at_measured_com: Option<MeasuredComMargin>,
+}
+
+/// The balance margin where the CoM was measured, not where the Chebyshev QP put it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MeasuredComMargin {
+    /// Fraction of the robot's weight; negative: the measured CoM was outside the region the
+    /// contacts can balance.
+    pub min_radius: f64,
+    pub time_s: f64,
+    pub state: String,
+    /// Cycles with a negative radius at the measured CoM.
+    pub outside_cycles: usize,
+    /// Cycles with the radius at the measured CoM logged.
+    pub cycles: usize,
+    /// Balance cycles without it: a removed contact was still being unloaded (it carries weight
+    /// the balance set no longer has), or the QP had no solution.
+    pub not_evaluated_cycles: usize,
 }
 
 /// Durations of one part of the controller cycle.
@@ -306,6 +327,23 @@ pub fn summarize(file: &LogFile) -> Summary {
                 .iter()
                 .filter(|b| b.record.status != super::records::BalanceVerdict::Feasible)
                 .count(),
+            at_measured_com: {
+                let measured = || {
+                    log.balance
+                        .iter()
+                        .filter_map(|b| b.record.radius_at_measured_com.map(|r| (b.time_s, r)))
+                };
+                measured()
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|(time_s, min_radius)| MeasuredComMargin {
+                        min_radius,
+                        time_s,
+                        state: state_at(time_s).map_or_else(String::new, |st| st.name.clone()),
+                        outside_cycles: measured().filter(|(_, r)| *r < 0.0).count(),
+                        cycles: measured().count(),
+                        not_evaluated_cycles: log.balance.len() - measured().count(),
+                    })
+            },
         });
 
     let fall = fall(log);
@@ -683,11 +721,20 @@ impl fmt::Display for Summary {
         }
         writeln!(f)?;
         match &self.chebyshev {
-            Some(c) => writeln!(
-                f,
-                "minimum Chebyshev radius: {:.5} (fraction of the weight) at {:.3} s in {}; {} cycles not feasible",
-                c.min_radius, c.time_s, c.state, c.not_feasible_cycles
-            )?,
+            Some(c) => {
+                writeln!(
+                    f,
+                    "minimum Chebyshev radius: {:.5} (fraction of the weight) at {:.3} s in {}; {} cycles not feasible",
+                    c.min_radius, c.time_s, c.state, c.not_feasible_cycles
+                )?;
+                if let Some(m) = &c.at_measured_com {
+                    writeln!(
+                        f,
+                        "at the measured CoM: smallest radius {:.5} at {:.3} s in {}; outside the balance region in {} of {} cycles ({} not evaluated: a removed contact unloading)",
+                        m.min_radius, m.time_s, m.state, m.outside_cycles, m.cycles, m.not_evaluated_cycles
+                    )?;
+                }
+            }
             None => writeln!(f, "minimum Chebyshev radius: no /balance records")?,
         }
         match (self.fall.fell, self.fall.time_s) {
@@ -828,6 +875,27 @@ mod tests {
             "{r:?}"
         );
         assert_eq!(r.not_feasible_cycles, 0);
+        // The radius at the measured CoM, r − 0.04, is negative where cos ωt < −1/2: a third
+        // of each period, counted here on the log's own time stamps.
+        let m = r
+            .at_measured_com
+            .as_ref()
+            .expect("radius at the measured CoM");
+        assert!(
+            (m.min_radius - (RADIUS_MEAN - RADIUS_AMPLITUDE - MEASURED_RADIUS_DROP)).abs() < 1e-12,
+            "{m:?}"
+        );
+        let omega = std::f64::consts::TAU / WIPE_PERIOD_S;
+        let n = (END_S / DT_S).round() as usize;
+        let expected = (0..=n)
+            .map(|k| k as f64 * DT_S)
+            .filter(|t| RADIUS_MEAN + RADIUS_AMPLITUDE * (omega * t).cos() < MEASURED_RADIUS_DROP)
+            .count();
+        assert!(m.cycles > 0 && m.not_evaluated_cycles == 0, "{m:?}");
+        assert!(
+            m.outside_cycles.abs_diff(expected) <= 1 && expected > 100,
+            "{m:?}, expected {expected}"
+        );
 
         // Cycle times 100…190 µs, equally often: the median is 145 µs or one of its neighbours'
         // midpoints, the max 190 µs.

@@ -45,6 +45,8 @@ pub const FRICTION_START: f64 = 0.3;
 pub const FRICTION_TIME_CONSTANT_S: f64 = 5.0;
 pub const RADIUS_MEAN: f64 = 0.05;
 pub const RADIUS_AMPLITUDE: f64 = 0.02;
+/// The radius at the measured CoM is the Chebyshev radius less this (negative a third of the time).
+pub const MEASURED_RADIUS_DROP: f64 = 0.04;
 pub const BASE_HEIGHT_M: f64 = 0.75;
 
 /// What goes wrong in the synthetic run.
@@ -257,6 +259,9 @@ pub fn write_synthetic_log(path: &Path, ending: SyntheticEnding) -> Result<(), L
             &BalanceRecord {
                 chebyshev_radius: RADIUS_MEAN + RADIUS_AMPLITUDE * (omega * t).cos(),
                 status: BalanceVerdict::Feasible,
+                radius_at_measured_com: Some(
+                    RADIUS_MEAN + RADIUS_AMPLITUDE * (omega * t).cos() - MEASURED_RADIUS_DROP,
+                ),
             },
         )?;
         let q: Vec<f64> = (0..JOINTS.len())
