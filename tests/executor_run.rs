@@ -212,3 +212,25 @@ fn a_floor_more_slippery_than_planned_stops_the_corridor_in_its_first_slide_not_
     );
     assert_eq!(v["fall"]["fell"], false, "{out}");
 }
+
+#[test]
+fn on_a_floor_10_percent_more_slippery_than_planned_the_feet_estimate_it_and_the_corridor_completes(
+) {
+    // The plan assumes μ = 0.5 on the floor; the simulator gets 0.45, above the 85 % safety
+    // threshold. The sliding feet's estimates must find the simulator's μ, not the plan's (the
+    // online Chebyshev QP runs on them), and the plan complete.
+    let (o, v) = run_plan(
+        "plans/narrow-corridor.plan.json",
+        "corridor-045",
+        &["--friction", "floor=0.45"],
+    );
+    let out = assert_completed(&o, &v);
+    let friction = v["friction"].as_array().expect("friction");
+    assert_eq!(friction.len(), 2, "{friction:?}");
+    for f in friction {
+        let estimate = f["estimate"].as_f64().expect("estimate");
+        assert_eq!(f["truth"].as_f64(), Some(0.45), "{f}");
+        assert!((estimate - 0.45).abs() <= 0.01, "{f}\n{out}");
+    }
+    assert_com_within_the_margin(&v, &out);
+}
