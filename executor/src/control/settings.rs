@@ -40,6 +40,9 @@ pub struct ControllerSettings {
     pub max_tracking_angular_speed_radps: f64,
     /// Feedback gain that keeps fixed contacts on their planned poses (equality rows), 1/s.
     pub fixed_contact_gain_per_s: f64,
+    /// Time constant of the low-pass on the CoM reference's velocity, the CoM task's
+    /// feed-forward, s.
+    pub com_feedforward_time_constant_s: f64,
     /// Posture task gain towards half-sitting, 1/s.
     pub posture_gain_per_s: f64,
     /// Task weights (dimensionless; residuals in m/s and rad/s).
@@ -54,7 +57,7 @@ pub struct ControllerSettings {
     /// their values of the first cycle, its yaw free (0 disables it). Without it the chest
     /// pitch is the CoM task's cheapest joint: in simulation the paper plan's CHEST_P swung
     /// between its −0.17 rad limit and 0.85 rad, the corridor's to 0.98 rad; at weight 1 they
-    /// stay within −0.13…0.14 and 0.10…0.16 rad (at 10 the paper's co-wiping hand lost its force).
+    /// stay within −0.08…0.14 and 0.10…0.16 rad (at 10 the paper's co-wiping hand lost its force).
     pub torso_tilt_weight: f64,
     /// Weight of the pose hold of limbs without a contact in the state.
     pub free_limb_weight: f64,
@@ -160,6 +163,7 @@ impl Default for ControllerSettings {
             max_tracking_angular_speed_radps: 1.0,
             fixed_contact_gain_per_s: 2.0,
             posture_gain_per_s: 1.0,
+            com_feedforward_time_constant_s: 0.5,
             com_weight: 1000.0,
             trajectory_weight: 100.0,
             admittance_weight: 100.0,
@@ -229,6 +233,10 @@ impl ControllerSettings {
             ),
             ("fixed_contact_gain_per_s", self.fixed_contact_gain_per_s),
             ("posture_gain_per_s", self.posture_gain_per_s),
+            (
+                "com_feedforward_time_constant_s",
+                self.com_feedforward_time_constant_s,
+            ),
             ("com_weight", self.com_weight),
             ("trajectory_weight", self.trajectory_weight),
             ("admittance_weight", self.admittance_weight),

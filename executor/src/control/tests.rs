@@ -740,3 +740,71 @@ fn the_torso_task_keeps_the_chest_upright_while_the_hand_reaches_and_wipes() {
     assert!(held < 0.05, "{held}");
     assert!(free > 3.0 * held, "{free}");
 }
+
+#[test]
+fn the_com_follows_a_moving_reference_closer_with_its_velocity_fed_forward() {
+    // The `stand` state made a 4 s force ramp unloading the left foot from 191 N to 38 N: the
+    // Chebyshev CoM moves towards the right foot at about 1 cm/s. With the reference's
+    // low-passed velocity fed forward the CoM trails it less (RMS over 2–4 s: 5.2 mm against
+    // 7.2 mm; a time constant of 10⁶ s leaves no feed-forward). The kinematic robot tracks its
+    // targets exactly; in simulation the corridor's largest lag fell from 41 mm to 15 mm.
+    let run_with = |com_feedforward_time_constant_s: f64| {
+        let mut plan = example_plan();
+        plan.plan.states.truncate(1);
+        let state = &mut plan.plan.states[0];
+        state.kind = planner::plan::StateKind::ForceRamp;
+        state.duration_s = 5.0;
+        let left = state
+            .contacts
+            .iter_mut()
+            .find(|c| c.name == "LeftFoot")
+            .expect("left foot");
+        left.normal_force = Some(planner::plan::NormalForceTarget {
+            target_n: 38.0,
+            from_n: Some(191.2297),
+            ramp_duration_s: 4.0,
+            tolerance_n: 5.0,
+        });
+        left.force_target_local_n = [0.0, 0.0, 38.0];
+        let plan = planner::plan::check_plan(plan.plan).unwrap();
+        let robot = hrp4();
+        let q = robot.description.half_sitting(&robot.model);
+        let joints: Vec<f64> = robot.model.actuated_joints().map(|j| q[j.idx_q]).collect();
+        let right = plan.plan.states[0].contacts[0].pose_world_surface();
+        let mut kinematic = KinematicRobot::new(
+            &robot,
+            &joints,
+            ("RightFoot", right),
+            &["RightFoot", "LeftFoot"],
+            &[],
+            vec![],
+            0.005,
+        );
+        // The kinematic robot's feet do not share the load as the CoM moves: the force safety
+        // is widened (the CoM's motion is what this test measures).
+        let settings = ControllerSettings {
+            com_feedforward_time_constant_s,
+            force_error_margin_n: 1e3,
+            ..ControllerSettings::default()
+        };
+        let (summary, outputs) = run_collect(&mut kinematic, plan, settings);
+        assert_eq!(summary.status, CycleStatus::Completed, "{summary:?}");
+        let ramp: Vec<&CycleOutput> = outputs
+            .iter()
+            .filter(|o| (2.0..4.0).contains(&o.time_in_state_s))
+            .collect();
+        assert!(!ramp.is_empty());
+        let shift = (ramp.last().unwrap().com_target_world_m - ramp[0].com_target_world_m).norm();
+        // Once the start's offset (half-sitting is 1 cm off the Chebyshev CoM) has decayed.
+        let lag = rms(ramp
+            .iter()
+            .map(|o| (o.com_measured_world_m - o.com_target_world_m).norm()));
+        (lag, shift)
+    };
+    let (lag_ff, shift_ff) =
+        run_with(ControllerSettings::default().com_feedforward_time_constant_s);
+    let (lag, shift) = run_with(1e6);
+    println!("CoM lag {lag_ff:.4} m with the feed-forward, {lag:.4} m without (reference moved {shift_ff:.3} / {shift:.3} m)");
+    assert!(shift_ff > 0.015 && shift > 0.015, "{shift_ff} {shift}");
+    assert!(lag_ff < 0.85 * lag, "{lag_ff} vs {lag}");
+}

@@ -338,7 +338,8 @@ pub fn summarize(file: &LogFile) -> Summary {
                     .map(|(time_s, min_radius)| MeasuredComMargin {
                         min_radius,
                         time_s,
-                        state: state_at(time_s).map_or_else(String::new, |st| st.name.clone()),
+                        state: state_at(time_s)
+                            .map_or_else(|| "(after the last state)".into(), |st| st.name.clone()),
                         outside_cycles: measured().filter(|(_, r)| *r < 0.0).count(),
                         cycles: measured().count(),
                         not_evaluated_cycles: log.balance.len() - measured().count(),
