@@ -72,6 +72,13 @@ fn assert_com_within_the_margin(v: &serde_json::Value, out: &str) {
     assert!(cycles > 4 * skipped, "{m}\n{out}");
 }
 
+/// Asserts that the online Chebyshev QP was feasible in every cycle and the CoM within the
+/// margin ([`assert_com_within_the_margin`]).
+fn assert_balanced_every_cycle(v: &serde_json::Value, out: &str) {
+    assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
+    assert_com_within_the_margin(v, out);
+}
+
 fn force_rms_n(v: &serde_json::Value, state: &str, contact: &str) -> f64 {
     v["normal_force"]
         .as_array()
@@ -142,8 +149,7 @@ fn the_paper_plan_completes_within_the_acceptance_figures() {
         let e = f["relative_error"].as_f64().expect("error");
         assert!(e.abs() <= 0.10, "{f}");
     }
-    assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
-    assert_com_within_the_margin(&v, &out);
+    assert_balanced_every_cycle(&v, &out);
 }
 
 #[test]
@@ -155,8 +161,7 @@ fn the_steep_slope_plan_completes_with_the_hand_on_the_rail() {
     let (o, v) = run_plan("plans/steep-slope.plan.json", "steep", &[]);
     let out = assert_completed(&o, &v);
     assert_eq!(v["states"].as_array().expect("states").len(), 6, "{out}");
-    assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
-    assert_com_within_the_margin(&v, &out);
+    assert_balanced_every_cycle(&v, &out);
 }
 
 #[test]
@@ -168,8 +173,7 @@ fn the_corridor_plan_completes_by_sliding_both_feet_between_the_braced_hands() {
     let (o, v) = run_plan("plans/narrow-corridor.plan.json", "corridor", &[]);
     let out = assert_completed(&o, &v);
     assert_eq!(v["states"].as_array().expect("states").len(), 19, "{out}");
-    assert_eq!(v["chebyshev"]["not_feasible_cycles"], 0, "{out}");
-    assert_com_within_the_margin(&v, &out);
+    assert_balanced_every_cycle(&v, &out);
     let slides: Vec<_> = v["trajectory"]
         .as_array()
         .expect("trajectory")

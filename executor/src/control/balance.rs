@@ -30,8 +30,8 @@ pub struct OnlineBalance {
     mass_kg: f64,
     gravity_world_mps2: Vector3<f64>,
     qp: ChebyshevQp,
-    solver: ActiveSetSolver,
-    result: BalanceResult,
+    /// The balance of the contacts with the CoM free (the paper's use, [`Self::solve`]).
+    free: WarmSolve,
     /// The contacts of the last solve (reused; their fields are rewritten every cycle).
     contacts: Vec<Contact>,
     /// The plan's normal-force bounds of each of `contacts`.
@@ -39,15 +39,36 @@ pub struct OnlineBalance {
     /// Per contact: sliding in the last solve, for the warm-start check.
     signature: Vec<(usize, bool)>,
     new_signature: Vec<(usize, bool)>,
-    /// The previous active set, the warm start.
-    warm: Vec<usize>,
     /// The balance of the last solve's contacts with the CoM held at a given point
-    /// ([`Self::radius_at`]): its own solver, result and warm start.
-    fixed_solver: ActiveSetSolver,
-    fixed_result: BalanceResult,
-    fixed_warm: Vec<usize>,
+    /// ([`Self::radius_at`]).
+    held: WarmSolve,
     /// Whether the last `solve` kept the contact set and modes of the one before.
     same_set: bool,
+}
+
+/// One Chebyshev QP kept between cycles: its solver, its result, and the active set the next
+/// solve starts from.
+#[derive(Debug, Default)]
+struct WarmSolve {
+    solver: ActiveSetSolver,
+    result: BalanceResult,
+    warm: Vec<usize>,
+}
+
+impl WarmSolve {
+    /// Solves `stance`, warm-started on the last active set when `same_set` (the contact set and
+    /// modes unchanged since the last solve).
+    fn solve(&mut self, qp: &mut ChebyshevQp, stance: &Stance, same_set: bool) -> &BalanceResult {
+        let warm = same_set && !self.result.active_set.is_empty();
+        self.warm.clone_from(&self.result.active_set);
+        qp.solve_into(
+            stance,
+            &mut self.solver,
+            warm.then_some(self.warm.as_slice()),
+            &mut self.result,
+        );
+        &self.result
+    }
 }
 
 impl OnlineBalance {
@@ -61,22 +82,18 @@ impl OnlineBalance {
             mass_kg,
             gravity_world_mps2,
             qp: ChebyshevQp::new(settings)?,
-            solver: ActiveSetSolver::default(),
-            result: BalanceResult::default(),
+            free: WarmSolve::default(),
             contacts: Vec::new(),
             plan_bounds: Vec::new(),
             signature: Vec::new(),
             new_signature: Vec::new(),
-            warm: Vec::new(),
-            fixed_solver: ActiveSetSolver::default(),
-            fixed_result: BalanceResult::default(),
-            fixed_warm: Vec::new(),
+            held: WarmSolve::default(),
             same_set: false,
         })
     }
 
     pub fn result(&self) -> &BalanceResult {
-        &self.result
+        &self.free.result
     }
 
     /// Solves the balance of the contacts `members` (indices in `state_contacts`, which give
@@ -139,24 +156,21 @@ impl OnlineBalance {
                 .map(|(&m, c)| (ids[m], c.mode.is_sliding())),
         );
         self.same_set = self.new_signature == self.signature;
-        let warm = self.same_set && !self.result.active_set.is_empty();
         std::mem::swap(&mut self.signature, &mut self.new_signature);
-        let stance = Stance::new(
+        let stance = self.stance(ComConstraint::Free {
+            target_world: com_target_world_m,
+        })?;
+        Ok(self.free.solve(&mut self.qp, &stance, self.same_set))
+    }
+
+    /// The last solve's contacts as a validated stance with `com`.
+    fn stance(&self, com: ComConstraint) -> Result<Stance, planner::InvalidValue> {
+        Stance::new(
             self.mass_kg,
             self.gravity_world_mps2,
             self.contacts.clone(),
-            ComConstraint::Free {
-                target_world: com_target_world_m,
-            },
-        )?;
-        self.warm.clone_from(&self.result.active_set);
-        self.qp.solve_into(
-            &stance,
-            &mut self.solver,
-            warm.then_some(self.warm.as_slice()),
-            &mut self.result,
-        );
-        Ok(&self.result)
+            com,
+        )
     }
 
     /// The Chebyshev radius of the last [`Self::solve`]'s contacts with the CoM held at
@@ -168,25 +182,13 @@ impl OnlineBalance {
         &mut self,
         com_world: Point3<f64>,
     ) -> Result<Option<f64>, planner::InvalidValue> {
-        let stance = Stance::new(
-            self.mass_kg,
-            self.gravity_world_mps2,
-            self.contacts.clone(),
-            ComConstraint::Fixed {
-                position_world: com_world,
-            },
-        )?;
-        let warm = self.same_set && !self.fixed_result.active_set.is_empty();
-        self.fixed_warm.clone_from(&self.fixed_result.active_set);
-        self.qp.solve_into(
-            &stance,
-            &mut self.fixed_solver,
-            warm.then_some(self.fixed_warm.as_slice()),
-            &mut self.fixed_result,
-        );
-        Ok(match self.fixed_result.status {
+        let stance = self.stance(ComConstraint::Fixed {
+            position_world: com_world,
+        })?;
+        let result = self.held.solve(&mut self.qp, &stance, self.same_set);
+        Ok(match result.status {
             planner::balance::BalanceStatus::SolverFailed(_) => None,
-            _ => self.fixed_result.radius(),
+            _ => result.radius(),
         })
     }
 }
@@ -200,6 +202,33 @@ mod tests {
         planner::plan::parse_plan_json(text, std::path::Path::new("example.plan.json")).unwrap()
     }
 
+    /// The plan's inputs of `contacts`: their poses and friction, regulated forces at their
+    /// targets, the sliding ones moving at `v`.
+    fn inputs_of(
+        contacts: &[planner::plan::PlanContact],
+        v: Vector2<f64>,
+    ) -> Vec<BalanceContactInput> {
+        contacts
+            .iter()
+            .map(|c| BalanceContactInput {
+                pose_world_surface: c.pose_world_surface(),
+                friction: c.friction,
+                regulated_normal_force_n: c.normal_force.map(|t| (t.target_n, t.tolerance_n)),
+                sliding_velocity_local_mps: (c.mode == planner::plan::PlanContactMode::Sliding)
+                    .then_some(v),
+            })
+            .collect()
+    }
+
+    fn online(plan: &planner::plan::Plan) -> OnlineBalance {
+        OnlineBalance::new(
+            ChebyshevSettings::default(),
+            plan.mass_kg,
+            Vector3::new(0.0, 0.0, -9.80665),
+        )
+        .unwrap()
+    }
+
     #[test]
     fn the_wiping_state_balances_and_slides_against_its_velocity() {
         let plan = example().plan;
@@ -210,24 +239,10 @@ mod tests {
             .unwrap();
         let contacts = &state.contacts;
         let v = Vector2::new(0.03, -0.04);
-        let inputs: Vec<BalanceContactInput> = contacts
-            .iter()
-            .map(|c| BalanceContactInput {
-                pose_world_surface: c.pose_world_surface(),
-                friction: c.friction,
-                regulated_normal_force_n: c.normal_force.map(|t| (t.target_n, t.tolerance_n)),
-                sliding_velocity_local_mps: (c.mode == planner::plan::PlanContactMode::Sliding)
-                    .then_some(v),
-            })
-            .collect();
+        let inputs = inputs_of(contacts, v);
         let ids: Vec<usize> = (0..contacts.len()).collect();
         let members = ids.clone();
-        let mut b = OnlineBalance::new(
-            ChebyshevSettings::default(),
-            plan.mass_kg,
-            Vector3::new(0.0, 0.0, -9.80665),
-        )
-        .unwrap();
+        let mut b = online(&plan);
         let target = Point3::from(state.com_target_world_m);
         let r = b.solve(contacts, &members, &ids, &inputs, target).unwrap();
         assert!(r.is_feasible(), "{:?}", r.status);
@@ -259,26 +274,13 @@ mod tests {
 
     #[test]
     fn the_radius_at_a_held_com_matches_the_free_solution_and_turns_negative_past_the_toes() {
-        // The example plan's `stand` (two flat feet, μ 0.5).
+        // The example plan's `stand` (two flat fixed feet, μ 0.5, nothing regulated).
         let plan = example().plan;
         let state = &plan.states[0];
         let contacts = &state.contacts;
-        let inputs: Vec<BalanceContactInput> = contacts
-            .iter()
-            .map(|c| BalanceContactInput {
-                pose_world_surface: c.pose_world_surface(),
-                friction: c.friction,
-                regulated_normal_force_n: None,
-                sliding_velocity_local_mps: None,
-            })
-            .collect();
+        let inputs = inputs_of(contacts, Vector2::zeros());
         let ids: Vec<usize> = (0..contacts.len()).collect();
-        let mut b = OnlineBalance::new(
-            ChebyshevSettings::default(),
-            plan.mass_kg,
-            Vector3::new(0.0, 0.0, -9.80665),
-        )
-        .unwrap();
+        let mut b = online(&plan);
         let target = Point3::from(state.com_target_world_m);
         let free = b.solve(contacts, &ids, &ids, &inputs, target).unwrap();
         assert!(free.is_feasible());

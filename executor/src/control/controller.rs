@@ -798,9 +798,7 @@ impl Controller {
         // Base orientation: ω_world* = K log(R_ref R_baseᵀ); ω_world = R_base v[3..6].
         let base_rotation = self.estimator.base().pose_world_base.rotation;
         let reference = *self.base_reference.get_or_insert(base_rotation);
-        let w_base = ((reference * base_rotation.inverse()).scaled_axis()
-            * s.trajectory_gain_per_s)
-            .cap_magnitude(s.max_tracking_angular_speed_radps);
+        let w_base = tracking_angular_velocity(s, &reference, &base_rotation);
         let r_base = base_rotation.to_rotation_matrix();
         self.jac_com.fill(0.0);
         for row in 0..3 {
@@ -819,8 +817,7 @@ impl Controller {
             frame_jacobian(&self.model, self.estimator.data(), torso, &mut self.jac);
             let rotation = self.estimator.data().pose_world_frame[torso.0].rotation;
             let reference = *self.torso_reference.get_or_insert(rotation);
-            let w = ((reference * rotation.inverse()).scaled_axis() * s.trajectory_gain_per_s)
-                .cap_magnitude(s.max_tracking_angular_speed_radps);
+            let w = tracking_angular_velocity(s, &reference, &rotation);
             let tilt = s.torso_tilt_weight;
             self.wbc.add_task_rows(
                 &self.jac,
@@ -1092,9 +1089,7 @@ impl Controller {
             frame_jacobian(&self.model, self.estimator.data(), frame, &mut self.jac);
             let v = ((goal.translation.vector - pose.translation.vector) * s.trajectory_gain_per_s)
                 .cap_magnitude(s.max_tracking_speed_mps);
-            let w = ((goal.rotation * pose.rotation.inverse()).scaled_axis()
-                * s.trajectory_gain_per_s)
-                .cap_magnitude(s.max_tracking_angular_speed_radps);
+            let w = tracking_angular_velocity(s, &goal.rotation, &pose.rotation);
             self.wbc.add_task_rows(
                 &self.jac,
                 &[v.x, v.y, v.z, w.x, w.y, w.z],
@@ -1513,6 +1508,17 @@ fn ramp_target_n(c: &PlanContact, from_measured_n: Option<f64>, t_state: f64) ->
         Some(f0) => t.ramped_from_n(f0, t_state),
         None => t.at_n(t_state),
     })
+}
+
+/// The world angular velocity that turns `actual` towards `goal`, `K log(R_goal R_actualᵀ)`,
+/// capped at the tracking speed limit, rad/s.
+fn tracking_angular_velocity(
+    s: &ControllerSettings,
+    goal: &nalgebra::UnitQuaternion<f64>,
+    actual: &nalgebra::UnitQuaternion<f64>,
+) -> Vector3<f64> {
+    ((goal * actual.inverse()).scaled_axis() * s.trajectory_gain_per_s)
+        .cap_magnitude(s.max_tracking_angular_speed_radps)
 }
 
 /// The normal admittance gain of a contact regulated to `f_target` N: `force_admittance_mps_per_n`

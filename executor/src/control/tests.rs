@@ -77,6 +77,23 @@ fn robot_for(plan: &LoadedPlan, surfaces: Vec<SpringSurface>) -> KinematicRobot 
     )
 }
 
+/// The kinematic robot at half-sitting, its right foot on the first state's (no hand contact).
+fn half_sitting_on_the_feet(plan: &LoadedPlan) -> KinematicRobot {
+    let robot = hrp4();
+    let q = robot.description.half_sitting(&robot.model);
+    let joints: Vec<f64> = robot.model.actuated_joints().map(|j| q[j.idx_q]).collect();
+    let right = plan.plan.states[0].contacts[0].pose_world_surface();
+    KinematicRobot::new(
+        &robot,
+        &joints,
+        ("RightFoot", right),
+        &["RightFoot", "LeftFoot"],
+        &[],
+        vec![],
+        0.005,
+    )
+}
+
 fn controller_for(plan: LoadedPlan, settings: ControllerSettings) -> Controller {
     let robot = hrp4();
     Controller::new(&robot.model, &robot.description, plan, settings).expect("controller")
@@ -349,19 +366,7 @@ fn the_com_task_converges_to_the_chebyshev_com() {
     plan.plan.states.truncate(1);
     plan.plan.states[0].duration_s = 3.0;
     let plan = planner::plan::check_plan(plan.plan).unwrap();
-    let robot = hrp4();
-    let q = robot.description.half_sitting(&robot.model);
-    let joints: Vec<f64> = robot.model.actuated_joints().map(|j| q[j.idx_q]).collect();
-    let right = plan.plan.states[0].contacts[0].pose_world_surface();
-    let mut kinematic = KinematicRobot::new(
-        &robot,
-        &joints,
-        ("RightFoot", right),
-        &["RightFoot", "LeftFoot"],
-        &[],
-        vec![],
-        0.005,
-    );
+    let mut kinematic = half_sitting_on_the_feet(&plan);
     let (summary, outputs) = run_collect(&mut kinematic, plan, ControllerSettings::default());
     assert_eq!(summary.status, CycleStatus::Completed);
     let error = |o: &CycleOutput| (o.com_measured_world_m - o.com_target_world_m).norm();
@@ -767,19 +772,7 @@ fn the_com_follows_a_moving_reference_closer_with_its_velocity_fed_forward() {
         });
         left.force_target_local_n = [0.0, 0.0, 38.0];
         let plan = planner::plan::check_plan(plan.plan).unwrap();
-        let robot = hrp4();
-        let q = robot.description.half_sitting(&robot.model);
-        let joints: Vec<f64> = robot.model.actuated_joints().map(|j| q[j.idx_q]).collect();
-        let right = plan.plan.states[0].contacts[0].pose_world_surface();
-        let mut kinematic = KinematicRobot::new(
-            &robot,
-            &joints,
-            ("RightFoot", right),
-            &["RightFoot", "LeftFoot"],
-            &[],
-            vec![],
-            0.005,
-        );
+        let mut kinematic = half_sitting_on_the_feet(&plan);
         // The kinematic robot's feet do not share the load as the CoM moves: the force safety
         // is widened (the CoM's motion is what this test measures).
         let settings = ControllerSettings {
