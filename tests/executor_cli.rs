@@ -220,6 +220,43 @@ fn run_refuses_bad_options_naming_them() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no/such.plan.json"), "{}", stderr(&o));
 
+    // A settings file: every problem names the file and the field (the defaults derived from
+    // the robot model stand for the fields it does not give).
+    let dir = scratch_dir("executor_cli", "run-bad-settings");
+    for (name, text, needle) in [
+        (
+            "unknown.json",
+            r#"{"com_gian_per_s": 3}"#,
+            "unknown field `com_gian_per_s`",
+        ),
+        (
+            "type.json",
+            r#"{"com_gain_per_s": "fast"}"#,
+            "com_gain_per_s",
+        ),
+        (
+            "range.json",
+            r#"{"com_gain_per_s": -1}"#,
+            "com_gain_per_s: must be finite and > 0",
+        ),
+        (
+            "trailing.json",
+            r#"{"com_gain_per_s": 3} x"#,
+            "trailing characters",
+        ),
+        ("array.json", "[]", "must be a JSON object of settings"),
+    ] {
+        let file = dir.join(name);
+        std::fs::write(&file, text).unwrap();
+        let o = executor(&["run", plan, "--settings", file.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(name) && stderr(&o).contains(needle),
+            "{name}: {}",
+            stderr(&o)
+        );
+    }
+
     let dir = scratch_dir("executor_cli", "run-bad-plan");
     let plan = dir.join("bad.plan.json");
     std::fs::write(&plan, "{\"format\": 3}").unwrap();

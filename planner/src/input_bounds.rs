@@ -102,7 +102,11 @@ pub fn components_at_most(
     unit: &str,
 ) -> Result<(), InvalidValue> {
     for (i, x) in v.iter().enumerate() {
-        in_range(&format!("{field}[{i}]"), *x, -max, max, unit)?;
+        // The field's name is only written for an error: a controller checks its stance's
+        // vectors every cycle and must not allocate.
+        if !(x.is_finite() && (-max..=max).contains(x)) {
+            in_range(&format!("{field}[{i}]"), *x, -max, max, unit)?;
+        }
     }
     Ok(())
 }

@@ -23,7 +23,7 @@ use planner::robot::{description_file, load_robot, LoadOptions};
 use planner::scenario::Expectation;
 use planner::search::PlanOutcome;
 
-use super::simulate::{search_scenario, simulate};
+use super::simulate::{controller_settings, search_scenario, simulate};
 use super::{interrupt_flag, CliError, Outcome};
 
 /// Arguments of `executor batch`.
@@ -46,6 +46,9 @@ pub struct BatchArgs {
     /// Give up a run after this much simulated time, s.
     #[arg(long, value_name = "S", default_value_t = 600.0)]
     pub max_duration_s: f64,
+    /// Controller settings for every run (as `executor run --settings`).
+    #[arg(long, value_name = "FILE")]
+    pub settings: Option<PathBuf>,
 }
 
 /// What happened to one input at each stage; `None`: the stage was not reached.
@@ -358,6 +361,7 @@ fn stages(
         return Ok(());
     }
     let log_path = args.logs.join(format!("{}.mcap", report.name));
+    let settings = controller_settings(&robot, args.settings.as_deref())?;
     let options = RunOptions::for_execution(args.max_duration_s);
     simulate(
         &plan,
@@ -367,6 +371,7 @@ fn stages(
         &log_path,
         SimOptions::default(),
         None,
+        &settings,
         &options,
         stop,
     )?;

@@ -24,7 +24,9 @@ use planner::robot::{description_file, load_robot, LoadOptions, LoadedRobot};
 use planner::search::PlanOutcome;
 use planner::{errln, outln};
 
-use super::simulate::{controller_for, finish, recorder, search_scenario, simulate, with_scene};
+use super::simulate::{
+    controller_for, controller_settings, finish, recorder, search_scenario, simulate, with_scene,
+};
 use super::{interrupt_flag, read_log_warning, CliError, Outcome};
 
 /// Arguments of `executor run`.
@@ -78,6 +80,10 @@ pub struct RunArgs {
     #[command(flatten)]
     pub preflight: super::preflight::PreflightArgs,
     /// Leave the robot's 3D channels (`/3d/…`, `/tf`, `/scene`) out of the log.
+    /// Controller settings (JSON object, every field optional) replacing the defaults derived
+    /// from the robot model (docs/controller.md).
+    #[arg(long, value_name = "FILE")]
+    pub settings: Option<PathBuf>,
     #[arg(long = "no-3d")]
     pub no_3d: bool,
 }
@@ -112,6 +118,7 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
     let robot_dir = robot_directory(&plan_path, args.robot_model.as_ref(), &plan)?;
     let robot = load_robot(&description_file(&robot_dir)?, &LoadOptions::default())
         .map_err(|e| CliError::Other(format!("{}: {e}", robot_dir.display())))?;
+    let settings = controller_settings(&robot, args.settings.as_deref())?;
     if !(args.max_duration_s.is_finite() && args.max_duration_s > 0.0) {
         return Err(CliError::Other(format!(
             "--max-duration-s {}: must be finite and > 0",
@@ -147,6 +154,7 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
             &log_path,
             sim_options,
             (!args.no_3d).then_some(&robot),
+            &settings,
             &options,
             stop,
         )?
@@ -156,7 +164,7 @@ pub fn run_command(args: &RunArgs) -> Result<Outcome, CliError> {
                 "--friction: only with the simulator".into(),
             ));
         }
-        let controller = controller_for(&robot, &plan, &args.plan)?;
+        let controller = controller_for(&robot, &plan, &args.plan, &settings)?;
         let q0 = first_state_configuration(&robot, &plan)
             .map_err(|e| CliError::Other(format!("{}: {e}", args.plan.display())))?;
         // The log first: a failed handshake or a refused start is on record.

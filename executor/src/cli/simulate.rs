@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-use executor::control::{Controller, ControllerSettings, RunOptions, RunSummary};
+use executor::control::{Controller, ControllerSettings, RobotScale, RunOptions, RunSummary};
 use executor::execution::{execute, first_state_configuration, CycleLogger, RunScene};
 use executor::log::{Recorder, RunBackend, RunInfo};
 use executor::sim::{SimEnvironment, SimOptions, SimRobot};
@@ -14,17 +14,36 @@ use planner::robot::LoadedRobot;
 
 use super::CliError;
 
-/// The controller for `plan` on `robot`, with the default settings.
+/// The controller settings for `robot`: the defaults derived from its model
+/// ([`ControllerSettings::for_robot`]), with the fields a `--settings` file gives replacing them.
+/// Errors name the file and the field.
+pub(super) fn controller_settings(
+    robot: &LoadedRobot,
+    file: Option<&Path>,
+) -> Result<ControllerSettings, CliError> {
+    let derived = ControllerSettings::for_robot(&RobotScale::of(&robot.model, &robot.description));
+    let Some(file) = file else {
+        return Ok(derived);
+    };
+    let text = planner::json_file::read_text(file)?;
+    let json: serde_json::Value = planner::json_file::parse_json(&text, file)?;
+    derived
+        .overridden_by(json)
+        .map_err(|e| CliError::Other(format!("{}: {e}", file.display())))
+}
+
+/// The controller for `plan` on `robot` with `settings`.
 pub(super) fn controller_for(
     robot: &LoadedRobot,
     plan: &LoadedPlan,
     plan_path: &Path,
+    settings: &ControllerSettings,
 ) -> Result<Controller, CliError> {
     Controller::new(
         &robot.model,
         &robot.description,
         plan.clone(),
-        ControllerSettings::default(),
+        settings.clone(),
     )
     .map_err(|e| CliError::Other(format!("{}: {e}", plan_path.display())))
 }
@@ -41,10 +60,11 @@ pub(super) fn simulate<'p>(
     log_path: &Path,
     sim_options: SimOptions,
     scene: Option<&'p LoadedRobot>,
+    settings: &ControllerSettings,
     options: &RunOptions,
     stop: &AtomicBool,
 ) -> Result<RunSummary, CliError> {
-    let mut controller = controller_for(robot, plan, plan_path)?;
+    let mut controller = controller_for(robot, plan, plan_path, settings)?;
     let q0 = first_state_configuration(robot, plan)
         .map_err(|e| CliError::Other(format!("{}: {e}", plan_path.display())))?;
     let environment = SimEnvironment::from_plan(plan);

@@ -44,6 +44,15 @@ pub struct OnlineBalance {
     held: WarmSolve,
     /// Whether the last `solve` kept the contact set and modes of the one before.
     same_set: bool,
+    /// The validated stance of the last solve, rebuilt in place every cycle.
+    stance: Option<Stance>,
+}
+
+/// The signature buffers' room: more contacts than a humanoid has limbs.
+const MAX_CONTACTS: usize = 16;
+
+fn not_built() -> planner::InvalidValue {
+    planner::InvalidValue::new("stance", "not built")
 }
 
 /// One Chebyshev QP kept between cycles: its solver, its result, and the active set the next
@@ -55,12 +64,25 @@ struct WarmSolve {
     warm: Vec<usize>,
 }
 
+/// Room for the active sets, rows: more than the Chebyshev QP of `MAX_CONTACTS` contacts has
+/// (so that an active set growing mid-run does not allocate).
+const ACTIVE_SET_ROOM: usize = 1024;
+
 impl WarmSolve {
+    fn with_room() -> Self {
+        let mut w = Self::default();
+        w.warm.reserve(ACTIVE_SET_ROOM);
+        w.result.active_set.reserve(ACTIVE_SET_ROOM);
+        w
+    }
+
     /// Solves `stance`, warm-started on the last active set when `same_set` (the contact set and
     /// modes unchanged since the last solve).
     fn solve(&mut self, qp: &mut ChebyshevQp, stance: &Stance, same_set: bool) -> &BalanceResult {
         let warm = same_set && !self.result.active_set.is_empty();
-        self.warm.clone_from(&self.result.active_set);
+        self.warm.clear();
+        self.warm.reserve(self.result.active_set.capacity());
+        self.warm.extend_from_slice(&self.result.active_set);
         qp.solve_into(
             stance,
             &mut self.solver,
@@ -82,13 +104,14 @@ impl OnlineBalance {
             mass_kg,
             gravity_world_mps2,
             qp: ChebyshevQp::new(settings)?,
-            free: WarmSolve::default(),
+            free: WarmSolve::with_room(),
             contacts: Vec::new(),
             plan_bounds: Vec::new(),
-            signature: Vec::new(),
-            new_signature: Vec::new(),
-            held: WarmSolve::default(),
+            signature: Vec::with_capacity(MAX_CONTACTS),
+            new_signature: Vec::with_capacity(MAX_CONTACTS),
+            held: WarmSolve::with_room(),
             same_set: false,
+            stance: None,
         })
     }
 
@@ -103,8 +126,7 @@ impl OnlineBalance {
     ///
     /// A regulated normal force becomes the bounds `[f − tol, f + tol]` and a sliding contact
     /// slower than [`MIN_SLIDING_SPEED_MPS`] is balanced as fixed (it sticks), as `planner
-    /// validate` checks plans. The stance is rebuilt every cycle: `Stance::new` validates and
-    /// takes its contacts by value, the one allocation of this stage.
+    /// validate` checks plans. The stance is rebuilt every cycle, in place.
     pub fn solve(
         &mut self,
         state_contacts: &[planner::plan::PlanContact],
@@ -157,20 +179,28 @@ impl OnlineBalance {
         );
         self.same_set = self.new_signature == self.signature;
         std::mem::swap(&mut self.signature, &mut self.new_signature);
-        let stance = self.stance(ComConstraint::Free {
+        self.rebuild_stance(ComConstraint::Free {
             target_world: com_target_world_m,
         })?;
-        Ok(self.free.solve(&mut self.qp, &stance, self.same_set))
+        let stance = self.stance.as_ref().ok_or_else(not_built)?;
+        Ok(self.free.solve(&mut self.qp, stance, self.same_set))
     }
 
-    /// The last solve's contacts as a validated stance with `com`.
-    fn stance(&self, com: ComConstraint) -> Result<Stance, planner::InvalidValue> {
-        Stance::new(
-            self.mass_kg,
-            self.gravity_world_mps2,
-            self.contacts.clone(),
-            com,
-        )
+    /// Makes `self.stance` the last solve's contacts with `com`, validated, in place (no
+    /// allocation once warm: [`Stance::assign`]).
+    fn rebuild_stance(&mut self, com: ComConstraint) -> Result<(), planner::InvalidValue> {
+        match &mut self.stance {
+            Some(s) => s.assign(&self.contacts, com)?,
+            None => {
+                self.stance = Some(Stance::new(
+                    self.mass_kg,
+                    self.gravity_world_mps2,
+                    self.contacts.clone(),
+                    com,
+                )?)
+            }
+        }
+        Ok(())
     }
 
     /// The Chebyshev radius of the last [`Self::solve`]'s contacts with the CoM held at
@@ -182,10 +212,11 @@ impl OnlineBalance {
         &mut self,
         com_world: Point3<f64>,
     ) -> Result<Option<f64>, planner::InvalidValue> {
-        let stance = self.stance(ComConstraint::Fixed {
+        self.rebuild_stance(ComConstraint::Fixed {
             position_world: com_world,
         })?;
-        let result = self.held.solve(&mut self.qp, &stance, self.same_set);
+        let stance = self.stance.as_ref().ok_or_else(not_built)?;
+        let result = self.held.solve(&mut self.qp, stance, self.same_set);
         Ok(match result.status {
             planner::balance::BalanceStatus::SolverFailed(_) => None,
             _ => result.radius(),

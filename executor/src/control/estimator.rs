@@ -107,6 +107,12 @@ impl StateEstimator {
         &mut self.data
     }
 
+    /// The estimated configuration and its kinematics, the latter mutable (the tasks' CoM
+    /// Jacobian refreshes its subtree masses).
+    pub fn kinematics_mut(&mut self) -> (&DVector<f64>, &mut RobotData) {
+        (&self.q, &mut self.data)
+    }
+
     pub fn base(&self) -> &BaseEstimate {
         &self.base
     }

@@ -1,9 +1,11 @@
 //! The plan runner: executes the plan's states in order, evaluates their completion conditions,
 //! interpolates their trajectories and force ramps, and reports the current state and progress.
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Vector3;
 
-use planner::plan::{pose_from_file, Completion, PlanContact, PlanState, StateKind, Trajectory};
+use planner::plan::{Completion, PlanContact, PlanContactMode, PlanState, StateKind, Trajectory};
+
+use super::output::ContactRole;
 
 /// Where the plan stands after a cycle.
 #[derive(Clone, Debug, PartialEq)]
@@ -14,69 +16,6 @@ pub enum FsmStatus {
     Completed,
     /// A completion condition timed out.
     Failed { state: String, reason: String },
-}
-
-/// A trajectory evaluated at one instant: pose and velocity of the patch, world frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TrajectorySample {
-    pub pose_world_patch: Isometry3<f64>,
-    pub linear_velocity_world_mps: Vector3<f64>,
-    pub angular_velocity_world_radps: Vector3<f64>,
-    /// Before the trajectory's last waypoint (after it the pose is held, velocity zero).
-    pub active: bool,
-}
-
-/// Pose and velocity of `t` at `time_s` from the start of its state: linear between waypoints
-/// (positions and `[roll, pitch, yaw]`, as `planner validate` samples them), the segment's
-/// constant velocity inside it; the last pose, at rest, after the last waypoint.
-pub fn sample_trajectory(t: &Trajectory, time_s: f64) -> TrajectorySample {
-    let w = &t.waypoints;
-    // A loaded plan has ≥ 2 waypoints with increasing times; a shorter one is held.
-    if w.len() < 2 {
-        let (p, rpy) = w
-            .first()
-            .map(|w| (w.position_world_m, w.rpy_world_rad))
-            .unwrap_or_default();
-        return TrajectorySample {
-            pose_world_patch: pose_from_file(p, rpy),
-            linear_velocity_world_mps: Vector3::zeros(),
-            angular_velocity_world_radps: Vector3::zeros(),
-            active: false,
-        };
-    }
-    let last = w.len() - 1;
-    let active = time_s < w[last].time_s;
-    let k = (0..last)
-        .find(|&k| time_s < w[k + 1].time_s)
-        .unwrap_or(last - 1);
-    let (a, b) = (&w[k], &w[k + 1]);
-    let dt = b.time_s - a.time_s;
-    let s = if dt > 0.0 {
-        ((time_s - a.time_s) / dt).clamp(0.0, 1.0)
-    } else {
-        1.0
-    };
-    let lerp = |x: [f64; 3], y: [f64; 3]| [0, 1, 2].map(|i| x[i] + (y[i] - x[i]) * s);
-    let pose = pose_from_file(
-        lerp(a.position_world_m, b.position_world_m),
-        lerp(a.rpy_world_rad, b.rpy_world_rad),
-    );
-    let (v, w_ang) = if active && dt > 0.0 {
-        let ra = pose_from_file(a.position_world_m, a.rpy_world_rad).rotation;
-        let rb = pose_from_file(b.position_world_m, b.rpy_world_rad).rotation;
-        (
-            (Vector3::from(b.position_world_m) - Vector3::from(a.position_world_m)) / dt,
-            (rb * ra.inverse()).scaled_axis() / dt,
-        )
-    } else {
-        (Vector3::zeros(), Vector3::zeros())
-    };
-    TrajectorySample {
-        pose_world_patch: pose,
-        linear_velocity_world_mps: v,
-        angular_velocity_world_radps: w_ang,
-        active,
-    }
 }
 
 /// The regulated normal force of `c` at `time_s` from the start of its state (linear ramp from
@@ -189,6 +128,24 @@ impl PlanRunner {
     /// The contacts the current state removes (from the previous state's set).
     pub fn removed(&self) -> &[PlanContact] {
         &self.info[self.current_index()].removed
+    }
+
+    /// What contact `k` of the current state does at `t_state` (time in the state, s): an added
+    /// contact swings along its trajectory, then approaches its surface; a sliding contact
+    /// slides; a fixed one is regulated when the plan gives it a normal force, else held.
+    pub fn role(&self, k: usize, t_state: f64) -> ContactRole {
+        let c = &self.current().contacts[k];
+        if self.is_added(k) {
+            return match self.trajectory(&c.name) {
+                Some(tr) if tr.sample_at(t_state).active => ContactRole::Swing,
+                _ => ContactRole::Approach,
+            };
+        }
+        match (c.mode, c.normal_force.is_some()) {
+            (PlanContactMode::Sliding, _) => ContactRole::Sliding,
+            (PlanContactMode::Fixed, true) => ContactRole::Regulated,
+            (PlanContactMode::Fixed, false) => ContactRole::Held,
+        }
     }
 
     /// The current state's trajectory for `contact`, if any.
@@ -309,7 +266,7 @@ impl PlanRunner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use planner::plan::{MotionLimits, NormalForceTarget, Waypoint};
+    use planner::plan::NormalForceTarget;
 
     fn example() -> planner::plan::LoadedPlan {
         let text = include_str!("../../../planner/src/plan/testdata/example.plan.json");
@@ -462,49 +419,7 @@ mod tests {
     }
 
     #[test]
-    fn trajectories_interpolate_and_ramps_ramp() {
-        let traj = Trajectory {
-            contact: "X".into(),
-            limits: MotionLimits {
-                max_velocity_mps: 1.0,
-                max_acceleration_mps2: 1.0,
-                max_jerk_mps3: 1.0,
-            },
-            waypoints: vec![
-                Waypoint {
-                    time_s: 0.0,
-                    position_world_m: [0.0, 0.0, 0.0],
-                    rpy_world_rad: [0.0, 0.0, 0.0],
-                },
-                Waypoint {
-                    time_s: 2.0,
-                    position_world_m: [0.2, 0.0, -0.1],
-                    rpy_world_rad: [0.0, 0.0, 0.4],
-                },
-            ],
-        };
-        let s = sample_trajectory(&traj, 0.5);
-        assert!(s.active);
-        assert!(
-            (s.pose_world_patch.translation.vector - Vector3::new(0.05, 0.0, -0.025)).norm()
-                < 1e-12
-        );
-        assert!((s.linear_velocity_world_mps - Vector3::new(0.1, 0.0, -0.05)).norm() < 1e-12);
-        assert!((s.angular_velocity_world_radps - Vector3::new(0.0, 0.0, 0.2)).norm() < 1e-12);
-        // Finite difference of the pose agrees with the velocity.
-        let a = sample_trajectory(&traj, 0.7).pose_world_patch;
-        let b = sample_trajectory(&traj, 0.7 + 1e-6).pose_world_patch;
-        assert!(
-            ((b.translation.vector - a.translation.vector) / 1e-6 - s.linear_velocity_world_mps)
-                .norm()
-                < 1e-6
-        );
-        let end = sample_trajectory(&traj, 3.0);
-        assert!(!end.active && end.linear_velocity_world_mps == Vector3::zeros());
-        assert!(
-            (end.pose_world_patch.translation.vector - Vector3::new(0.2, 0.0, -0.1)).norm() < 1e-12
-        );
-
+    fn force_targets_ramp() {
         let mut c = example().plan.states[0].contacts[0].clone();
         assert_eq!(normal_force_target_n(&c, 1.0), None);
         c.normal_force = Some(NormalForceTarget {

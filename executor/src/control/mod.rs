@@ -5,14 +5,20 @@
 //!
 //! - [`estimator`]: base pose from the IMU tilt and the kinematics anchored on fixed contacts;
 //!   contact wrenches at the patches.
-//! - [`fsm`]: the plan runner (states, completion, trajectories, force ramps).
+//! - [`fsm`]: the plan runner (states, completion, each contact's role).
+//! - [`lifecycle`]: a state's entry (entry offsets, pre-moves, ramp starts), a removal's
+//!   settling and release.
+//! - [`tasks`]: the whole-body QP's tasks, one file each behind one interface
+//!   ([`tasks::Task`]), and the joint limits.
 //! - [`balance`]: the online Chebyshev QP (estimated friction, warm start).
 //! - [`admittance`]: wrench errors to contact-surface velocities (normal force, CoP).
 //! - [`com_force`]: regulated support forces to an offset of the CoM reference.
 //! - [`wbc`]: the whole-body QP.
 //! - [`friction`]: online friction estimation (eq. 40–42).
 //! - [`safety`]: stop and hold, with a reason.
-//! - [`Controller`] ties them together; [`run`] drives a [`crate::backend::Robot`].
+//! - [`clock`]: the injected clock the stages are timed with.
+//! - [`Controller`] sequences them (estimator → plan runner → friction → balance → tasks → QP →
+//!   safety → output); [`run`] drives a [`crate::backend::Robot`].
 //!
 //! Use:
 //!
@@ -36,25 +42,27 @@
 //! approaches under admittance until its completion force; a removed one lifts off
 //! ([`ControllerSettings::release_lift_m`]); limbs without contact hold their pose.
 //!
-//! Allocation: the estimator, the plan runner, the whole-body QP and the reports reuse their
-//! buffers. The only heap allocations of a cycle (16 with three contacts, 18 with four:
-//! counted by the bench's allocator and traced to their caller) are in building the planner's
-//! validated `Stance` for the Chebyshev QP: `Stance::new` takes its contacts by value (a clone
-//! with their names) and its validation formats field names. Removing them needs a planner API
-//! (a stance updated in place).
+//! Allocation: every buffer is kept between cycles (the stance is rebuilt in place, the active
+//! sets have their room reserved); a cycle allocates only when a state begins with a contact
+//! set the controller has not held before. `tests.rs` asserts that no other cycle of the example
+//! plan allocates, with a counting allocator, and that a replay of the recorded sensors with a
+//! [`clock::FrozenClock`] reproduces every output bit for bit.
 
 pub mod admittance;
 pub mod balance;
+pub mod clock;
 pub mod com_force;
 mod controller;
 mod error;
 pub mod estimator;
 pub mod friction;
 pub mod fsm;
+pub mod lifecycle;
 mod output;
 mod run;
 pub mod safety;
 mod settings;
+pub mod tasks;
 pub mod wbc;
 
 #[cfg(test)]
@@ -71,4 +79,4 @@ pub use output::{
 };
 pub use run::{run, RunOptions, RunSummary};
 pub use safety::StopReason;
-pub use settings::ControllerSettings;
+pub use settings::{ControllerSettings, RobotScale};

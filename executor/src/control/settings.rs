@@ -1,6 +1,43 @@
 //! The controller's documented settings: gains, weights, thresholds, with defaults and validation.
 
+use planner::robot::{RobotDescription, RobotModel};
+
 use super::error::ControlError;
+
+/// Standard gravity, m/s² (the weight the defaults scale with is the robot's at it).
+const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
+
+/// What the controller's defaults scale with, read off the robot model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotScale {
+    /// The robot's weight `m g₀`, N.
+    pub weight_n: f64,
+    /// Half the length of its sole (the larger half-extent of its largest contact surface), m.
+    pub sole_half_length_m: f64,
+}
+
+impl RobotScale {
+    /// The robot the defaults were tuned on: our HRP-4 model, 39 kg, 0.24 m long soles
+    /// (docs/sources.md).
+    pub const REFERENCE: RobotScale = RobotScale {
+        weight_n: 39.0 * STANDARD_GRAVITY_MPS2,
+        sole_half_length_m: 0.12,
+    };
+
+    /// The scale of `model` (its total mass) with `description`'s surfaces.
+    pub fn of(model: &RobotModel, description: &RobotDescription) -> Self {
+        let sole = description
+            .surfaces
+            .iter()
+            .map(|s| s.half_extents_m)
+            .max_by(|a, b| (a[0] * a[1]).total_cmp(&(b[0] * b[1])))
+            .map_or(Self::REFERENCE.sole_half_length_m, |h| h[0].max(h[1]));
+        Self {
+            weight_n: model.total_mass_kg() * STANDARD_GRAVITY_MPS2,
+            sole_half_length_m: sole,
+        }
+    }
+}
 
 /// Every gain, weight and threshold of the controller (SI units, in the names).
 ///
@@ -219,6 +256,55 @@ impl Default for ControllerSettings {
 }
 
 impl ControllerSettings {
+    /// The defaults for a robot of `scale`: the reference robot's ([`RobotScale::REFERENCE`],
+    /// [`Default`]) with every force threshold scaled by the weight ratio `k_w`, the force
+    /// admittances by `1 / k_w` (the same speed for the same error relative to the weight;
+    /// the servos' stiffness, and so the contact stiffness they present, grows with the
+    /// joints' efforts), the torque admittance by `1 / (k_w k_l)` (`k_l` the sole-length
+    /// ratio: the CoP torque a sole carries is its weight times its half-length) and the
+    /// contact-pose tolerance by `k_l`. Gains per second, speeds, weights, angles and the CoM
+    /// tolerances are left as they are. For the reference robot this is [`Default`] exactly.
+    pub fn for_robot(scale: &RobotScale) -> Self {
+        let d = Self::default();
+        let kw = scale.weight_n / RobotScale::REFERENCE.weight_n;
+        let kl = scale.sole_half_length_m / RobotScale::REFERENCE.sole_half_length_m;
+        Self {
+            force_admittance_mps_per_n: d.force_admittance_mps_per_n / kw,
+            held_force_admittance_mps_per_n: d.held_force_admittance_mps_per_n / kw,
+            torque_admittance_radps_per_nm: d.torque_admittance_radps_per_nm / (kw * kl),
+            admittance_force_scale_n: d.admittance_force_scale_n * kw,
+            friction_min_normal_force_n: d.friction_min_normal_force_n * kw,
+            force_error_margin_n: d.force_error_margin_n * kw,
+            force_bound_tolerance_n: d.force_bound_tolerance_n * kw,
+            release_max_normal_force_n: d.release_max_normal_force_n * kw,
+            max_fixed_contact_residual_m: d.max_fixed_contact_residual_m * kl,
+            ..d
+        }
+    }
+
+    /// `self` with the fields `json` gives replaced (every field optional, unknown ones
+    /// refused); errors name the field (JSON path) and the problem, then the whole is validated.
+    pub fn overridden_by(&self, json: serde_json::Value) -> Result<Self, ControlError> {
+        let serde_json::Value::Object(fields) = json else {
+            return Err(ControlError::invalid(
+                "(settings file)",
+                "must be a JSON object of settings",
+            ));
+        };
+        let mut merged = serde_json::to_value(self).map_err(|e| {
+            ControlError::invalid("(settings)", format!("cannot be written as JSON: {e}"))
+        })?;
+        if let serde_json::Value::Object(base) = &mut merged {
+            for (k, v) in fields {
+                base.insert(k, v);
+            }
+        }
+        let settings: Self = serde_path_to_error::deserialize(merged)
+            .map_err(|e| ControlError::invalid(e.path().to_string(), e.inner().to_string()))?;
+        settings.validate()?;
+        Ok(settings)
+    }
+
     /// Checks every field; the error names it.
     pub fn validate(&self) -> Result<(), ControlError> {
         let positive = [
@@ -351,6 +437,64 @@ impl ControllerSettings {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reference_robot_gets_the_defaults_and_a_heavier_one_scaled_forces() {
+        assert_eq!(
+            ControllerSettings::for_robot(&RobotScale::REFERENCE),
+            ControllerSettings::default()
+        );
+        // A robot twice as heavy with 1.5 × longer soles (e.g. 78 kg, 0.36 m soles).
+        let scale = RobotScale {
+            weight_n: 2.0 * RobotScale::REFERENCE.weight_n,
+            sole_half_length_m: 0.18,
+        };
+        let d = ControllerSettings::default();
+        let s = ControllerSettings::for_robot(&scale);
+        assert!((s.force_error_margin_n - 2.0 * d.force_error_margin_n).abs() < 1e-12);
+        assert!((s.release_max_normal_force_n - 2.0 * d.release_max_normal_force_n).abs() < 1e-12);
+        assert!((s.force_admittance_mps_per_n - d.force_admittance_mps_per_n / 2.0).abs() < 1e-15);
+        assert!(
+            (s.torque_admittance_radps_per_nm - d.torque_admittance_radps_per_nm / 3.0).abs()
+                < 1e-15
+        );
+        assert!((s.max_fixed_contact_residual_m - 0.045).abs() < 1e-12);
+        // The loop's relative response is the same: the velocity for an error of 10 % of the
+        // weight.
+        let v = |s: &ControllerSettings, w: f64| s.force_admittance_mps_per_n * 0.1 * w;
+        assert!((v(&s, scale.weight_n) - v(&d, RobotScale::REFERENCE.weight_n)).abs() < 1e-15);
+        assert_eq!(s.com_gain_per_s, d.com_gain_per_s);
+        assert!(s.validate().is_ok());
+    }
+
+    #[test]
+    fn a_settings_file_overrides_named_fields_and_bad_ones_are_named() {
+        let base = ControllerSettings::for_robot(&RobotScale {
+            weight_n: 600.0,
+            sole_half_length_m: 0.11,
+        });
+        let s = base
+            .overridden_by(serde_json::json!({ "com_gain_per_s": 3.0 }))
+            .expect("valid");
+        assert_eq!(s.com_gain_per_s, 3.0);
+        // The other fields keep the robot's defaults, not the reference robot's.
+        assert_eq!(s.force_error_margin_n, base.force_error_margin_n);
+        let unknown = base.overridden_by(serde_json::json!({ "com_gian_per_s": 3.0 }));
+        assert!(
+            matches!(&unknown, Err(ControlError::Invalid { problem, .. }) if problem.contains("com_gian_per_s")),
+            "{unknown:?}"
+        );
+        let wrong = base.overridden_by(serde_json::json!({ "com_gain_per_s": "fast" }));
+        assert!(
+            matches!(&wrong, Err(ControlError::Invalid { field, .. }) if field == "com_gain_per_s"),
+            "{wrong:?}"
+        );
+        let invalid = base.overridden_by(serde_json::json!({ "com_gain_per_s": -1.0 }));
+        assert!(
+            matches!(&invalid, Err(ControlError::Invalid { field, .. }) if field == "com_gain_per_s"),
+            "{invalid:?}"
+        );
+    }
 
     #[test]
     fn defaults_are_valid_and_bad_values_are_named() {

@@ -39,7 +39,7 @@ fn initial_joints(plan: &LoadedPlan) -> Vec<f64> {
     if let Some(tr) = plan.plan.states.get(1).and_then(|s| s.trajectories.first()) {
         targets.contacts.push(ContactTarget {
             surface: tr.contact.clone(),
-            pose_world_surface: super::fsm::sample_trajectory(tr, 0.0).pose_world_patch,
+            pose_world_surface: tr.sample_at(0.0).pose_world_patch,
             mode: TargetMode::Fixed,
         });
     }
@@ -803,4 +803,58 @@ fn the_com_follows_a_moving_reference_closer_with_its_velocity_fed_forward() {
     println!("CoM lag {lag_ff:.4} m with the feed-forward, {lag:.4} m without (reference moved {shift_ff:.3} / {shift:.3} m)");
     assert!(shift_ff > 0.015 && shift > 0.015, "{shift_ff} {shift}");
     assert!(lag_ff < 0.85 * lag, "{lag_ff} vs {lag}");
+}
+
+#[test]
+fn a_replay_of_the_same_sensors_is_identical_and_a_warm_cycle_allocates_nothing() {
+    use crate::backend::Robot;
+    use crate::control::clock::FrozenClock;
+    // The example plan through its press, slide and wipe: three contacts, a sliding one.
+    let plan = example_plan();
+    let mut robot = robot_for(&plan, vec![board(&plan, 1.0, 2e4)]);
+    let frozen = |plan: LoadedPlan| {
+        controller_for(plan, ControllerSettings::default()).with_clock(Box::new(FrozenClock))
+    };
+    let mut live = frozen(plan.clone());
+    let (mut sensors, mut outputs, mut allocations) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..4000 {
+        let s = robot.read_sensors().expect("sensors").clone();
+        let before = super::test_support::thread_allocations();
+        let out = live.cycle(&s);
+        allocations.push(super::test_support::thread_allocations() - before);
+        robot.write_targets(&out.targets).expect("targets");
+        outputs.push(out.clone());
+        sensors.push(s);
+        if out.status.is_final() {
+            break;
+        }
+    }
+    let states: std::collections::BTreeSet<&str> =
+        outputs.iter().map(|o| o.state_name.as_str()).collect();
+    assert!(states.contains("wipe_circle"), "{states:?}");
+    // Replayed from the recorded sensors alone, every output is the same, bit for bit (the
+    // Debug text prints every f64 exactly, NaN as NaN, which `==` would call different).
+    let mut replay = frozen(plan);
+    for (k, (s, expected)) in sensors.iter().zip(&outputs).enumerate() {
+        let again = format!("{:?}", replay.cycle(s));
+        assert!(
+            again == format!("{expected:?}"),
+            "cycle {k} differs on replay"
+        );
+    }
+    // After the first cycle of each state (its buffers grow to the state's contacts), none
+    // allocates.
+    let allocating: Vec<(usize, &str, usize)> = outputs
+        .iter()
+        .zip(&allocations)
+        .enumerate()
+        .skip(1)
+        .filter(|(k, (o, n))| **n > 0 && outputs[k - 1].state_name == o.state_name)
+        .map(|(k, (o, n))| (k, o.state_name.as_str(), *n))
+        .take(10)
+        .collect();
+    assert!(
+        allocating.is_empty(),
+        "cycles that allocate (cycle, state, count): {allocating:?}"
+    );
 }

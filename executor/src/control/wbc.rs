@@ -195,6 +195,7 @@ impl WholeBodyQp {
             return self.status;
         }
         self.warm.clear();
+        self.warm.reserve(self.solution.active_set.capacity());
         self.warm.extend_from_slice(&self.solution.active_set);
         // v = L⁻ᵀ y.
         for k in 0..n {

@@ -356,6 +356,10 @@ impl ChebyshevQp {
         out.iterations = qp.iterations;
         out.active_set.clear();
         out.limiting.clear();
+        // Room for every row at once (see the active-set solver's output): no allocation
+        // when the active set grows on a problem of the same size.
+        out.active_set.reserve(qp.active_set.capacity());
+        out.limiting.reserve(qp.y_in.len() + qp.y_eq.len() + 1);
         let status = qp.status();
         let finite =
             qp.x.iter().all(|v| v.is_finite()) && qp.x.len() == self.layout.num_variables();

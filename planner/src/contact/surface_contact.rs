@@ -22,6 +22,18 @@ pub struct Contact {
 }
 
 impl Contact {
+    /// Becomes a copy of `source`, reusing this contact's name buffers (no allocation when they
+    /// are long enough).
+    pub fn assign_from(&mut self, source: &Contact) {
+        self.name.clone_from(&source.name);
+        self.limb.clone_from(&source.limb);
+        self.pose_world_surface = source.pose_world_surface;
+        self.half_extents = source.half_extents;
+        self.friction = source.friction;
+        self.normal_force = source.normal_force;
+        self.mode = source.mode;
+    }
+
     /// Checks the rules that tie the fields together (the fields check themselves).
     pub fn validate(&self) -> Result<(), InvalidValue> {
         if self.name.trim().is_empty() {

@@ -39,7 +39,7 @@ pub use schema::{plan_schema_json, PLAN_SCHEMA_PATH};
 pub use sources::{PlannerLimits, RobotFacts, RobotSurface, Sources};
 pub use state::{PlanState, StateKind};
 pub use torque_check::{TorqueChecker, DEFAULT_TORQUE_MARGIN};
-pub use trajectory::{MotionLimits, Trajectory, Waypoint};
+pub use trajectory::{MotionLimits, Trajectory, TrajectorySample, Waypoint};
 pub use validate::{
     end_contacts, validate_plan, validate_plan_with, Check, CheckOutcome, PlanReport, StanceCheck,
     StateReport,

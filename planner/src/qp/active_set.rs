@@ -1229,6 +1229,9 @@ impl Workspace {
         reset(&mut out.y_eq, m_eq, 0.0);
         reset(&mut out.y_in, m_in, 0.0);
         out.active_set.clear();
+        // Room for every inequality at once: a caller solving the same problem every cycle
+        // allocates only when the problem grows, not when its active set does.
+        out.active_set.reserve(m_in);
         out.iterations = iterations;
         let mut status = status;
         if status != QpStatus::NumericalError {

@@ -90,6 +90,40 @@ impl Stance {
         contacts: Vec<Contact>,
         com: ComConstraint,
     ) -> Result<Self, InvalidValue> {
+        Self::check(mass_kg, gravity_world_mps2, &contacts, &com)?;
+        Ok(Self {
+            mass_kg,
+            gravity_world_mps2,
+            contacts,
+            com,
+        })
+    }
+
+    /// Makes this stance `contacts` with `com` (its mass and gravity kept), validated as
+    /// [`Stance::new`] validates, in place: the contact list and the contacts' names reuse
+    /// their buffers, so a controller that rebuilds its stance every cycle allocates nothing
+    /// once warm. On an error the stance is unchanged.
+    pub fn assign(&mut self, contacts: &[Contact], com: ComConstraint) -> Result<(), InvalidValue> {
+        Self::check(self.mass_kg, self.gravity_world_mps2, contacts, &com)?;
+        self.contacts.truncate(contacts.len());
+        for (i, source) in contacts.iter().enumerate() {
+            match self.contacts.get_mut(i) {
+                Some(c) => c.assign_from(source),
+                None => self.contacts.push(source.clone()),
+            }
+        }
+        self.com = com;
+        Ok(())
+    }
+
+    /// The rules of [`Stance::new`]: every value in range, names and limbs unique, the CoM
+    /// constraint valid. Allocates only to describe an error.
+    fn check(
+        mass_kg: f64,
+        gravity_world_mps2: Vector3<f64>,
+        contacts: &[Contact],
+        com: &ComConstraint,
+    ) -> Result<(), InvalidValue> {
         input_bounds::mass_kg("mass_kg", mass_kg)?;
         input_bounds::gravity_mps2("gravity_world_mps2", gravity_world_mps2.into())?;
         for (i, contact) in contacts.iter().enumerate() {
@@ -114,13 +148,7 @@ impl Stance {
                 }
             }
         }
-        com.validate().map_err(|e| e.within("com"))?;
-        Ok(Self {
-            mass_kg,
-            gravity_world_mps2,
-            contacts,
-            com,
-        })
+        com.validate().map_err(|e| e.within("com"))
     }
 
     /// A stance under standard gravity along −z.
@@ -185,5 +213,55 @@ impl Stance {
             f(c);
         }
         Self::new(self.mass_kg, self.gravity_world_mps2, contacts, self.com)
+    }
+}
+
+#[cfg(test)]
+mod assign_tests {
+    use super::*;
+    use crate::contact::{FrictionCoefficient, NormalForceBounds, RectangleHalfExtents};
+    use nalgebra::{Isometry3, Point3};
+
+    fn foot(name: &str, limb: &str, y: f64) -> Contact {
+        Contact {
+            name: name.into(),
+            limb: limb.into(),
+            pose_world_surface: Isometry3::translation(0.0, y, 0.0),
+            half_extents: RectangleHalfExtents::new(0.12, 0.065).expect("sole"),
+            friction: FrictionCoefficient::new(0.7).expect("mu"),
+            normal_force: NormalForceBounds::new(0.0, None).expect("bounds"),
+            mode: crate::contact::ContactMode::Fixed,
+        }
+    }
+
+    #[test]
+    fn assigning_in_place_gives_the_stance_new_builds_and_a_bad_one_changes_nothing() {
+        let com = ComConstraint::Free {
+            target_world: Point3::new(0.0, 0.0, 0.8),
+        };
+        let a = vec![
+            foot("RightFoot", "right_foot", -0.1),
+            foot("LeftFoot", "left_foot", 0.1),
+        ];
+        let b = vec![foot("Left", "left_foot", 0.12)];
+        let mut s = Stance::with_standard_gravity(39.0, a.clone(), com).expect("valid");
+        let held = ComConstraint::Fixed {
+            position_world: Point3::new(0.0, 0.05, 0.8),
+        };
+        s.assign(&b, held).expect("valid");
+        assert_eq!(
+            s,
+            Stance::with_standard_gravity(39.0, b.clone(), held).expect("valid")
+        );
+        let twice = vec![foot("X", "left_foot", 0.0), foot("Y", "left_foot", 0.1)];
+        let before = s.clone();
+        let e = s.assign(&twice, com).expect_err("one limb, two contacts");
+        assert_eq!(e.field, "contacts[1].limb");
+        assert_eq!(s, before);
+        s.assign(&a, com).expect("valid");
+        assert_eq!(
+            s,
+            Stance::with_standard_gravity(39.0, a, com).expect("valid")
+        );
     }
 }
