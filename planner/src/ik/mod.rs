@@ -9,8 +9,8 @@ mod target;
 
 pub use result::{describe_shortfalls, ContactResidual, IkResult, IkStatus, Shortfall};
 pub use seed::{seed_configuration, solve_from_half_sitting};
-pub use settings::IkSettings;
-pub use solver::WholeBodyIk;
+pub use settings::{IkSettings, DEFAULT_JOINT_LIMIT_MARGIN_RAD};
+pub use solver::{joint_limit_margins, JointMargin, WholeBodyIk};
 pub use target::{ContactTarget, IkTargets, TargetMode};
 
 #[cfg(test)]

@@ -37,7 +37,15 @@ pub struct IkSettings {
     /// The links carrying a contact surface are meant to touch the environment: they get no
     /// avoidance constraint, and count as colliding only beyond this depth, m. Default 0.005.
     pub contact_penetration_tolerance_m: f64,
+    /// Limit avoidance: the IK first solves with every joint's limits tightened by this much
+    /// on each side (rad, or m for a prismatic joint); only when that does not reach does it go
+    /// on from there with the full range. Default [`DEFAULT_JOINT_LIMIT_MARGIN_RAD`].
+    pub joint_limit_margin_rad: f64,
 }
+
+/// Default of [`IkSettings::joint_limit_margin_rad`] and of the joint-limit check of
+/// `planner validate` (0.03 rad ≈ 1.7°).
+pub const DEFAULT_JOINT_LIMIT_MARGIN_RAD: f64 = 0.03;
 
 impl Default for IkSettings {
     fn default() -> Self {
@@ -56,6 +64,7 @@ impl Default for IkSettings {
             collision_margin_m: 0.005,
             collision_activation_m: 0.05,
             contact_penetration_tolerance_m: 0.005,
+            joint_limit_margin_rad: DEFAULT_JOINT_LIMIT_MARGIN_RAD,
         }
     }
 }
@@ -90,6 +99,7 @@ impl IkSettings {
                 "contact_penetration_tolerance_m",
                 self.contact_penetration_tolerance_m,
             ),
+            ("joint_limit_margin_rad", self.joint_limit_margin_rad),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

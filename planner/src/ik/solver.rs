@@ -9,6 +9,8 @@
 //!   CoM's 3;
 //! - joint limits and step bounds `max(lower − q, −step) ≤ Δq ≤ min(upper − q, step)`, and the
 //!   base's step bounds (a mimic joint has no coordinate: only its master's limits are rows);
+//!   limit avoidance: a first pass tightens every range by `joint_limit_margin_rad` on each
+//!   side, and only a posture that pass cannot reach may use the last margin of a range;
 //! - linearised distance constraints `d + ḋ(Δv) ≥ margin` for the pairs closer than the activation
 //!   distance, `ḋ = n · (J_b(p_b) − J_a(p_a)) Δv` with the witness points `p_a`, `p_b` and the
 //!   normal `n` from `a` to `b` (an obstacle does not move). The links carrying a contact, and
@@ -100,6 +102,10 @@ impl WholeBodyIk {
     /// # Panics
     /// If `q_seed` or `q_posture` do not have the model's `nq`, or `model` is not the one `self`
     /// was built for.
+    ///
+    /// Limit avoidance: a first pass keeps every joint `joint_limit_margin_rad` inside its
+    /// limits; when it does not reach, a second pass goes on from its posture with the full
+    /// range (the iterations of both are counted).
     pub fn solve(
         &mut self,
         model: &RobotModel,
@@ -108,6 +114,28 @@ impl WholeBodyIk {
         targets: &IkTargets,
         q_seed: &DVector<f64>,
         q_posture: &DVector<f64>,
+    ) -> Result<IkResult, InvalidValue> {
+        let margin = self.settings.joint_limit_margin_rad;
+        let scene = (collision, environment);
+        let first = self.solve_pass(model, scene, targets, q_seed, q_posture, margin)?;
+        if first.is_reached() || margin == 0.0 || matches!(first.status, IkStatus::SolverFailed(_))
+        {
+            return Ok(first);
+        }
+        let mut full = self.solve_pass(model, scene, targets, &first.q, q_posture, 0.0)?;
+        full.iterations += first.iterations;
+        Ok(full)
+    }
+
+    /// One IK pass with every joint's limits tightened by `margin` (rad or m) on each side.
+    fn solve_pass(
+        &mut self,
+        model: &RobotModel,
+        (collision, environment): (&RobotCollision, &Environment),
+        targets: &IkTargets,
+        q_seed: &DVector<f64>,
+        q_posture: &DVector<f64>,
+        margin: f64,
     ) -> Result<IkResult, InvalidValue> {
         let resolved = self.resolve(model, targets)?;
         let s = self.settings.clone();
@@ -129,7 +157,7 @@ impl WholeBodyIk {
         let on_contact_body = |i: usize| touching[collision.shapes()[i].body];
         // A seed outside the joint limits starts at the nearest limit (the limit rows then hold).
         let mut q = q_seed.clone();
-        clamp_to_limits(model, &mut q);
+        clamp_to_limits(model, &mut q, margin);
         let mut iterations = 0;
         let mut failure = None;
         let mut warm: Vec<usize> = Vec::new();
@@ -157,6 +185,7 @@ impl WholeBodyIk {
                 &q,
                 q_posture,
                 &on_contact_body,
+                margin,
             );
             iterations += 1;
             // Only the joint rows keep their indices from one iteration to the next.
@@ -180,7 +209,7 @@ impl WholeBodyIk {
                 self.dv[k] = self.solution.x[k];
             }
             integrate_into(model, &q, &self.dv, 1.0, &mut self.q_next);
-            clamp_to_limits(model, &mut self.q_next);
+            clamp_to_limits(model, &mut self.q_next, margin);
             std::mem::swap(&mut q, &mut self.q_next);
             if self.dv.amax() < 1e-9 {
                 break;
@@ -358,6 +387,7 @@ impl WholeBodyIk {
         q: &DVector<f64>,
         q_posture: &DVector<f64>,
         on_contact_body: &dyn Fn(usize) -> bool,
+        margin: f64,
     ) -> usize {
         let s = &self.settings;
         let nv = model.nv();
@@ -463,8 +493,9 @@ impl WholeBodyIk {
                         s.max_step_rad
                     };
                     let x = q[j.idx_q];
-                    p.ineq.push([(j.idx_v, 1.0)], step.min(j.limits.upper - x));
-                    p.ineq.push([(j.idx_v, -1.0)], step.min(x - j.limits.lower));
+                    let (lower, upper) = tightened(j.limits.lower, j.limits.upper, margin);
+                    p.ineq.push([(j.idx_v, 1.0)], step.min(upper - x));
+                    p.ineq.push([(j.idx_v, -1.0)], step.min(x - lower));
                 }
                 _ => {}
             }
@@ -524,12 +555,67 @@ impl WholeBodyIk {
     }
 }
 
-/// Puts every joint coordinate back within its limits (removes the QP's roundoff).
-fn clamp_to_limits(model: &RobotModel, q: &mut DVector<f64>) {
+/// `[lower + margin, upper − margin]`, or the range's middle when it is narrower than
+/// `2 margin` (an unlimited side stays unlimited).
+fn tightened(lower: f64, upper: f64, margin: f64) -> (f64, f64) {
+    let (l, u) = (lower + margin, upper - margin);
+    if l <= u {
+        (l, u)
+    } else {
+        let mid = 0.5 * (lower + upper);
+        (mid, mid)
+    }
+}
+
+/// Puts every joint coordinate back within its limits tightened by `margin` (removes the
+/// QP's roundoff; a seed outside starts at the nearest bound).
+fn clamp_to_limits(model: &RobotModel, q: &mut DVector<f64>, margin: f64) {
     for body in model.bodies() {
         let j = &body.joint;
         if j.nq == 1 && j.limits.lower <= j.limits.upper {
-            q[j.idx_q] = q[j.idx_q].clamp(j.limits.lower, j.limits.upper);
+            let (lower, upper) = tightened(j.limits.lower, j.limits.upper, margin);
+            q[j.idx_q] = q[j.idx_q].clamp(lower, upper);
         }
     }
+}
+
+/// How far one joint's coordinate is from its nearer limit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointMargin {
+    /// URDF joint name.
+    pub joint: String,
+    /// The coordinate, rad (m for a prismatic joint).
+    pub value: f64,
+    /// The nearer limit, and which one (`lower` or `upper`).
+    pub limit: f64,
+    pub side: &'static str,
+    /// `value − lower` or `upper − value`, ≥ 0 within the limits.
+    pub margin: f64,
+}
+
+/// The distance of every limited one-coordinate joint of `model` at `q` to its nearer limit
+/// (the IK's limit avoidance keeps these ≥ `joint_limit_margin_rad` when it can).
+pub fn joint_limit_margins(model: &RobotModel, q: &DVector<f64>) -> Vec<JointMargin> {
+    model
+        .bodies()
+        .iter()
+        .map(|b| &b.joint)
+        .filter(|j| j.nq == 1 && j.limits.lower.is_finite() && j.limits.upper.is_finite())
+        .map(|j| {
+            let x = q[j.idx_q];
+            let (to_lower, to_upper) = (x - j.limits.lower, j.limits.upper - x);
+            let (limit, side, margin) = if to_lower <= to_upper {
+                (j.limits.lower, "lower", to_lower)
+            } else {
+                (j.limits.upper, "upper", to_upper)
+            };
+            JointMargin {
+                joint: j.name.clone(),
+                value: x,
+                limit,
+                side,
+                margin,
+            }
+        })
+        .collect()
 }
