@@ -43,6 +43,10 @@ pub struct Plan {
     /// `|τ_j| ≤ (1 − torque_margin) effort_j`, in `[0, 1)` (default 0.1, see `docs/torque.md`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torque_margin: Option<f64>,
+    /// Smallest distance of every joint of each state's IK posture to its limits, rad (m for a
+    /// prismatic joint), ≥ 0 (default 0.03; see `docs/validate.md`, check `joint_limits`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_limit_margin_rad: Option<f64>,
     /// Surfaces the contacts lie on (every contact names one).
     pub surfaces: Vec<SurfaceFile>,
     /// Obstacles for the collision checks.

@@ -7,6 +7,7 @@ use nalgebra::Vector3;
 
 use super::completion::{Completion, COM_REGION_TOLERANCE_M};
 use super::format::{Plan, PLAN_FORMAT};
+use super::joint_margin::MAX_JOINT_LIMIT_MARGIN_RAD;
 use crate::error::{finite, Error, InvalidValue};
 use crate::input_bounds::{
     self, components_at_most, in_range, position_m, positive_at_most, rpy_rad, MAX_FORCE_N,
@@ -113,6 +114,14 @@ pub fn check_plan(plan: Plan) -> Result<LoadedPlan, InvalidValue> {
             return Err(InvalidValue::new(
                 "torque_margin",
                 format!("must be in [0, 1), got {m}"),
+            ));
+        }
+    }
+    if let Some(m) = plan.joint_limit_margin_rad {
+        if !(finite("joint_limit_margin_rad", m)? >= 0.0 && m <= MAX_JOINT_LIMIT_MARGIN_RAD) {
+            return Err(InvalidValue::new(
+                "joint_limit_margin_rad",
+                format!("must be in [0, {MAX_JOINT_LIMIT_MARGIN_RAD}] rad, got {m}"),
             ));
         }
     }

@@ -1,23 +1,26 @@
-//! The reachability and collision check of `planner validate`: whole-body IK of each state's
-//! stance (contact targets and the CoM target) against the plan's obstacles; and the joint
-//! torques at that posture ([`super::torque_check`]).
+//! The posture checks of `planner validate` and of the search (one implementation for both):
+//! whole-body IK of each state's stance (contact targets and the CoM target) against the plan's
+//! obstacles, the joint-limit margins ([`super::joint_margin`]) and the joint torques
+//! ([`super::torque_check`]) at that posture, and the IK along its swings and slides
+//! ([`super::path_check`]).
 
 use nalgebra::{DVector, Point3};
 
 use super::contact::PlanContactMode;
+use super::joint_margin::check_joint_margins;
 use super::load::LoadedPlan;
 use super::state::PlanState;
 use super::torque_check::{TorqueChecker, DEFAULT_TORQUE_MARGIN};
-use super::validate::{end_contacts, StanceCheck};
+use super::validate::{end_contacts, Check, StanceCheck};
 use crate::ik::{
     describe_shortfalls, solve_from_half_sitting, ContactTarget, IkResult, IkSettings, IkStatus,
-    IkTargets, TargetMode, WholeBodyIk,
+    IkTargets, TargetMode, WholeBodyIk, DEFAULT_JOINT_LIMIT_MARGIN_RAD,
 };
-use crate::robot::collision::{Environment, RobotCollision};
+use crate::robot::collision::{Environment, Obstacle, RobotCollision};
 use crate::robot::{LoadedRobot, RobotData};
 
-/// Checks each state's end-of-state stance with [`WholeBodyIk`], seeded at half-sitting.
-/// Sampled swing and slide paths are not checked for reachability (only their end poses).
+/// Checks each state's end-of-state stance with [`WholeBodyIk`], seeded at half-sitting, and
+/// its swings and slides at every waypoint and the midpoints between them.
 pub struct IkReachability<'a> {
     robot: &'a LoadedRobot,
     collision: RobotCollision,
@@ -26,24 +29,48 @@ pub struct IkReachability<'a> {
     data: RobotData,
     torque: TorqueChecker,
     torque_margin: f64,
+    joint_limit_margin_rad: f64,
     /// The last state reached and its posture, reused by the torque check.
     posture: Option<(String, DVector<f64>)>,
 }
 
 impl<'a> IkReachability<'a> {
-    /// The checker for `plan`'s obstacles; `Err` names an invalid IK setting.
+    /// The checker for `plan`'s obstacles and margins; `Err` names an invalid IK setting.
     pub fn new(robot: &'a LoadedRobot, plan: &LoadedPlan) -> Result<Self, crate::Error> {
+        Self::with_margins(
+            robot,
+            plan.obstacles.clone(),
+            plan.plan.torque_margin.unwrap_or(DEFAULT_TORQUE_MARGIN),
+            plan.plan
+                .joint_limit_margin_rad
+                .unwrap_or(DEFAULT_JOINT_LIMIT_MARGIN_RAD),
+        )
+    }
+
+    /// The checker for `obstacles`, the torque check's `torque_margin` and the IK's and the
+    /// joint-limit check's `joint_limit_margin_rad` (the search's, from its scenario).
+    pub fn with_margins(
+        robot: &'a LoadedRobot,
+        obstacles: Vec<Obstacle>,
+        torque_margin: f64,
+        joint_limit_margin_rad: f64,
+    ) -> Result<Self, crate::Error> {
         let model = &robot.model;
         let (collision, _warnings) =
             RobotCollision::new(model, &robot.description.collision_ignore);
+        let settings = IkSettings {
+            joint_limit_margin_rad,
+            ..IkSettings::default()
+        };
         Ok(Self {
             robot,
             collision,
-            environment: Environment::new(plan.obstacles.clone()),
-            ik: WholeBodyIk::new(model, IkSettings::default()).map_err(crate::Error::Settings)?,
+            environment: Environment::new(obstacles),
+            ik: WholeBodyIk::new(model, settings).map_err(crate::Error::Settings)?,
             data: RobotData::new(model),
             torque: TorqueChecker::new(model)?,
-            torque_margin: plan.plan.torque_margin.unwrap_or(DEFAULT_TORQUE_MARGIN),
+            torque_margin,
+            joint_limit_margin_rad,
             posture: None,
         })
     }
@@ -82,6 +109,43 @@ impl IkReachability<'_> {
             seed,
         )
         .map_err(|e| format!("the IK cannot use this stance: {e}"))
+    }
+
+    /// The end-of-state posture of `state`: the one [`StanceCheck::check`] found last, or
+    /// computed again.
+    fn end_posture(&mut self, state: &PlanState) -> Result<DVector<f64>, String> {
+        match &self.posture {
+            Some((name, q)) if *name == state.name => Ok(q.clone()),
+            _ => {
+                let q = self
+                    .configuration(state)
+                    .map_err(|e| format!("no posture to check: {e}"))?
+                    .q;
+                self.posture = Some((state.name.clone(), q.clone()));
+                Ok(q)
+            }
+        }
+    }
+
+    /// Every posture check of `state` as `planner validate` runs them (reachability, joint
+    /// limits, torque, paths), stopping at the first failure: its check and why. The search
+    /// runs this on every state it emits. `Ok`: the end-of-state posture.
+    pub fn check_state(
+        &mut self,
+        plan: &LoadedPlan,
+        state: &PlanState,
+    ) -> Result<DVector<f64>, (Check, String)> {
+        let checks: [(Check, StanceFn); 4] = [
+            (Check::Reachability, |r, p, s| r.check(p, s)),
+            (Check::JointLimits, |r, p, s| r.joint_limits(p, s)),
+            (Check::Torque, |r, p, s| r.torque(p, s)),
+            (Check::Path, |r, p, s| r.path(p, s)),
+        ];
+        for (check, run) in checks {
+            run(self, plan, state).map_err(|e| (check, e))?;
+        }
+        self.end_posture(state)
+            .map_err(|e| (Check::Reachability, e))
     }
 
     /// The robot's collision shapes (as the IK checks them).
@@ -125,6 +189,9 @@ pub fn state_targets(state: &PlanState, time_s: Option<f64>) -> IkTargets {
     }
 }
 
+/// One of [`IkReachability`]'s [`StanceCheck`] methods.
+type StanceFn = fn(&mut IkReachability<'_>, &LoadedPlan, &PlanState) -> Result<String, String>;
+
 impl StanceCheck for IkReachability<'_> {
     fn check(&mut self, _plan: &LoadedPlan, state: &PlanState) -> Result<String, String> {
         let result = self.configuration(state)?;
@@ -136,22 +203,23 @@ impl StanceCheck for IkReachability<'_> {
         ))
     }
 
+    /// The joint-limit margins at the posture [`Self::check`] found for `state`.
+    fn joint_limits(&mut self, _plan: &LoadedPlan, state: &PlanState) -> Result<String, String> {
+        let q = self.end_posture(state)?;
+        check_joint_margins(&self.robot.model, &q, self.joint_limit_margin_rad)
+    }
+
     /// The joint torques at the posture [`Self::check`] found for `state` (computed again when
     /// it was not the last state checked).
     fn torque(&mut self, _plan: &LoadedPlan, state: &PlanState) -> Result<String, String> {
-        let q = match self.posture.take() {
-            Some((name, q)) if name == state.name => q,
-            _ => {
-                self.configuration(state)
-                    .map_err(|e| format!("no posture to check: {e}"))?
-                    .q
-            }
-        };
+        let q = self.end_posture(state)?;
         let contacts = end_contacts(state)?;
-        let verdict = self
-            .torque
-            .check(&self.robot.model, &q, contacts, self.torque_margin);
-        self.posture = Some((state.name.clone(), q));
-        verdict
+        self.torque
+            .check(&self.robot.model, &q, contacts, self.torque_margin)
+    }
+
+    /// The IK along `state`'s swings and slides ([`super::path_check`]).
+    fn path(&mut self, _plan: &LoadedPlan, state: &PlanState) -> Result<String, String> {
+        super::path_check::check_paths(self, state)
     }
 }

@@ -362,3 +362,194 @@ fn the_committed_plans_pass_every_check() {
         assert!(f.is_empty(), "{path}: {f:#?}");
     }
 }
+
+/// The paper plan cut after its first hand swing, and that state's name: the path checks
+/// below need only the states up to it.
+fn paper_up_to_hand_swing() -> (Value, String) {
+    let mut v = committed(PAPER);
+    let k = v["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|s| {
+            s["kind"] == "add_contact"
+                && s["trajectories"][0]["contact"]
+                    .as_str()
+                    .is_some_and(|c| c.contains("Hand"))
+        })
+        .expect("the paper plan swings a hand");
+    states(&mut v).truncate(k + 1);
+    let name = v["states"][k]["name"].as_str().unwrap().to_owned();
+    (v, name)
+}
+
+/// The report of `v` with the whole-body IK (reachability, joint limits, torque, path).
+fn report_ik(v: &Value) -> PlanReport {
+    let plan = load(v).unwrap();
+    let mut ik = IkReachability::new(robot(), &plan).unwrap();
+    validate_plan_with(
+        &plan,
+        &Sources::with_robot(robot(), ROBOT_DIR),
+        Some(&mut ik),
+    )
+}
+
+/// Moves the middle waypoint of `state`'s swing by `offset_world_m`; returns its contact and
+/// the times of that waypoint and the one before.
+fn move_mid_waypoint(v: &mut Value, name: &str, offset_world_m: [f64; 3]) -> (String, f64, f64) {
+    let t = &mut state(v, name)["trajectories"][0];
+    let contact = t["contact"].as_str().unwrap().to_owned();
+    let w = t["waypoints"].as_array_mut().unwrap();
+    let mid = w.len() / 2;
+    let before = w[mid - 1]["time_s"].as_f64().unwrap();
+    for (k, d) in offset_world_m.iter().enumerate() {
+        let x = w[mid]["position_world_m"][k].as_f64().unwrap();
+        w[mid]["position_world_m"][k] = json!(x + d);
+    }
+    (contact, before, w[mid]["time_s"].as_f64().unwrap())
+}
+
+/// The time `t = … s` a path failure names.
+fn named_time_s(failure: &str) -> f64 {
+    let at = failure.find("at t = ").expect("a sample time") + "at t = ".len();
+    let end = at + failure[at..].find(' ').unwrap();
+    failure[at..end].parse().unwrap()
+}
+
+/// Asserts that the path check of the paper's first hand swing passes as committed and fails
+/// once its middle waypoint is moved by `offset_world_m`, naming the contact and a sample time
+/// between the moved waypoint and the one before (the samples next to it); returns the failure.
+fn path_rejected(offset_world_m: [f64; 3]) -> String {
+    let (mut v, name) = paper_up_to_hand_swing();
+    let before = outcome(&report_ik(&v), &name, Check::Path);
+    assert_eq!(before.failure, None, "untampered: {}", before.detail);
+    assert!(before.detail.contains("midpoints"), "{}", before.detail);
+    let (contact, t_before, t_moved) = move_mid_waypoint(&mut v, &name, offset_world_m);
+    let report = report_ik(&v);
+    let failure = outcome(&report, &name, Check::Path)
+        .failure
+        .expect("the moved waypoint passed the path check");
+    assert!(failure.starts_with(&contact), "{failure}");
+    let t = named_time_s(&failure);
+    assert!(
+        t >= t_before - 1e-3 && t <= t_moved + 1e-3,
+        "{t} outside [{t_before}, {t_moved}]: {failure}"
+    );
+    // The end pose was not touched: only the path fails.
+    let end = outcome(&report, &name, Check::Reachability);
+    assert_eq!(end.failure, None);
+    failure
+}
+
+#[test]
+fn a_swing_waypoint_moved_out_of_reach_fails_the_path_check() {
+    // 0.8 m to the side of the robot: farther than HRP-4's arm (about 0.5 m, shoulder to palm)
+    // plus what the legs can lean.
+    let failure = path_rejected([0.0, 0.8, 0.0]);
+    assert!(failure.contains("unreachable"), "{failure}");
+}
+
+#[test]
+fn a_swing_waypoint_moved_into_the_wall_fails_the_path_check() {
+    // The paper's wall stands at x = 0.45 m (its face 0.4 m): 0.3 m forward puts the middle of
+    // the left hand's swing inside it.
+    let (mut v, name) = paper_up_to_hand_swing();
+    let x = {
+        let t = &state(&mut v, &name)["trajectories"][0]["waypoints"];
+        let w = t.as_array().unwrap();
+        w[w.len() / 2]["position_world_m"][0].as_f64().unwrap()
+    };
+    let wall = committed(PAPER)["obstacles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|o| o["name"] == "wall")
+        .unwrap()
+        .clone();
+    let face_x =
+        wall["position_world_m"][0].as_f64().unwrap() - wall["half_extents_m"][0].as_f64().unwrap();
+    let offset = face_x + 0.05 - x;
+    assert!(offset > 0.0, "the swing's middle is behind the wall's face");
+    path_rejected([offset, 0.0, 0.0]);
+}
+
+#[test]
+fn a_margin_the_posture_cannot_keep_fails_the_joint_limit_check_naming_the_joint() {
+    // At 0.3 rad the margin closes HRP-4's narrower ranges (an ankle roll's, a hip roll's) to
+    // their middle: the IK's first pass cannot reach the stance, the second uses the margin,
+    // and the check must name a joint the posture puts within 0.3 rad of its URDF limit.
+    let (mut v, name) = paper_up_to_hand_swing();
+    let committed = load(&v).unwrap();
+    let state = committed
+        .plan
+        .states
+        .iter()
+        .find(|s| s.name == name)
+        .unwrap();
+    let mut ik = IkReachability::new(robot(), &committed).unwrap();
+    let untouched = ik
+        .check(&committed, state)
+        .and_then(|_| ik.joint_limits(&committed, state));
+    assert!(untouched.is_ok(), "{untouched:?}");
+    let margin = 0.3;
+    v["joint_limit_margin_rad"] = json!(margin);
+    let plan = load(&v).unwrap();
+    let state = plan.plan.states.iter().find(|s| s.name == name).unwrap();
+    let mut ik = IkReachability::new(robot(), &plan).unwrap();
+    let reached = ik.check(&plan, state);
+    assert!(reached.is_ok(), "{reached:?}");
+    let failure = ik.joint_limits(&plan, state).unwrap_err();
+    let q = ik.configuration(state).unwrap().q;
+    let joint = robot()
+        .model
+        .bodies()
+        .iter()
+        .map(|b| &b.joint)
+        .find(|j| j.nq == 1 && failure.starts_with(&format!("{} at", j.name)))
+        .unwrap_or_else(|| panic!("the failure names no joint: {failure}"));
+    let x = q[joint.idx_q];
+    let (to_lower, to_upper) = (x - joint.limits.lower, joint.limits.upper - x);
+    let (limit, to_limit) = if to_lower <= to_upper {
+        (joint.limits.lower, to_lower)
+    } else {
+        (joint.limits.upper, to_upper)
+    };
+    assert!(to_limit < margin && to_limit >= -1e-9, "{failure}: {x}");
+    assert!(
+        failure.contains(&format!("{x:.4}")) && failure.contains(&format!("{limit:.4}")),
+        "{failure}"
+    );
+}
+
+#[test]
+fn the_joint_limit_check_names_a_joint_set_inside_its_margin() {
+    let model = &robot().model;
+    // Every joint at the middle of its range.
+    let mut q = robot().description.half_sitting(model);
+    for j in model
+        .bodies()
+        .iter()
+        .map(|b| &b.joint)
+        .filter(|j| j.nq == 1)
+    {
+        if j.limits.lower.is_finite() && j.limits.upper.is_finite() {
+            q[j.idx_q] = 0.5 * (j.limits.lower + j.limits.upper);
+        }
+    }
+    let margin = 0.03;
+    assert!(super::joint_margin::check_joint_margins(model, &q, margin).is_ok());
+    let knee = model
+        .bodies()
+        .iter()
+        .map(|b| &b.joint)
+        .find(|j| j.name.contains("KNEE"))
+        .unwrap();
+    q[knee.idx_q] = knee.limits.lower + 0.01;
+    let failure = super::joint_margin::check_joint_margins(model, &q, margin).unwrap_err();
+    assert!(
+        failure.starts_with(&format!("{} at", knee.name)) && failure.contains("lower limit"),
+        "{failure}"
+    );
+    q[knee.idx_q] = knee.limits.lower + 0.04;
+    assert!(super::joint_margin::check_joint_margins(model, &q, margin).is_ok());
+}

@@ -68,12 +68,16 @@ pub enum Check {
     Completion,
     /// Whole-body IK reaches the stance without collision (only when a robot is given).
     Reachability,
+    /// The IK posture keeps every joint `joint_limit_margin_rad` inside its limits.
+    JointLimits,
     /// A balanced wrench distribution keeps the IK posture's joint torques within the efforts.
     Torque,
+    /// Whole-body IK reaches every swing and slide at each waypoint and between each two.
+    Path,
 }
 
 impl Check {
-    pub const ALL: [Check; 16] = [
+    pub const ALL: [Check; 18] = [
         Check::RobotMass,
         Check::OnSurface,
         Check::SurfaceFriction,
@@ -89,7 +93,9 @@ impl Check {
         Check::ForceRate,
         Check::Completion,
         Check::Reachability,
+        Check::JointLimits,
         Check::Torque,
+        Check::Path,
     ];
 
     pub fn as_str(self) -> &'static str {
@@ -109,7 +115,9 @@ impl Check {
             Check::ForceRate => "force_rate",
             Check::Completion => "completion",
             Check::Reachability => "reachability",
+            Check::JointLimits => "joint_limits",
             Check::Torque => "torque",
+            Check::Path => "path",
         }
     }
 }
@@ -166,6 +174,16 @@ pub trait StanceCheck {
     fn torque(&mut self, _plan: &LoadedPlan, _state: &PlanState) -> Result<String, String> {
         Ok("skipped: this checker computes no posture".to_owned())
     }
+
+    /// [`Check::JointLimits`] of the state (see `plan::joint_margin`); skipped by default.
+    fn joint_limits(&mut self, _plan: &LoadedPlan, _state: &PlanState) -> Result<String, String> {
+        Ok("skipped: this checker computes no posture".to_owned())
+    }
+
+    /// [`Check::Path`] of the state (see `plan::path_check`); skipped by default.
+    fn path(&mut self, _plan: &LoadedPlan, _state: &PlanState) -> Result<String, String> {
+        Ok("skipped: this checker computes no posture".to_owned())
+    }
 }
 
 /// Validates every state of `plan` against the planner's limits only (no robot: the checks
@@ -215,6 +233,14 @@ pub fn validate_plan_with(
                             Some(r) => r.torque(plan, state),
                             None => Ok("skipped: the plan names no robot".to_owned()),
                         },
+                        Check::JointLimits => match reachability.as_deref_mut() {
+                            Some(r) => r.joint_limits(plan, state),
+                            None => Ok("skipped: the plan names no robot".to_owned()),
+                        },
+                        Check::Path => match reachability.as_deref_mut() {
+                            Some(r) => r.path(plan, state),
+                            None => Ok("skipped: the plan names no robot".to_owned()),
+                        },
                         other => run_check(other, plan, sources, i, state, previous),
                     };
                     outcome(check, result)
@@ -261,7 +287,9 @@ fn run_check(
         | Check::Equilibrium
         | Check::SlidingLaw
         | Check::Reachability
-        | Check::Torque => Err(format!("{} is run by validate_plan_with", check.as_str())),
+        | Check::JointLimits
+        | Check::Torque
+        | Check::Path => Err(format!("{} is run by validate_plan_with", check.as_str())),
     }
 }
 

@@ -100,6 +100,10 @@ pub struct PlanningFile {
     /// (default 0.1: `|τ| ≤ 0.9 effort`; see `docs/torque.md`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torque_margin: Option<f64>,
+    /// Smallest distance of every joint of each state's IK posture to its limits, rad, in
+    /// `[0, 0.5]` (default 0.03; see `docs/validate.md`, check `joint_limits`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_limit_margin_rad: Option<f64>,
 }
 
 /// The start stance: the stance file's CoM and contacts, each contact on a named surface.
@@ -226,6 +230,15 @@ impl ScenarioFile {
                     return Err(InvalidValue::new(
                         "planning.torque_margin",
                         format!("must be in [0, 1), got {m}"),
+                    ));
+                }
+            }
+            if let Some(m) = p.joint_limit_margin_rad {
+                let max = crate::plan::MAX_JOINT_LIMIT_MARGIN_RAD;
+                if !(finite("planning.joint_limit_margin_rad", m)? >= 0.0 && m <= max) {
+                    return Err(InvalidValue::new(
+                        "planning.joint_limit_margin_rad",
+                        format!("must be in [0, {max}] rad, got {m}"),
                     ));
                 }
             }

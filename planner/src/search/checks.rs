@@ -1,6 +1,8 @@
 //! The checks of every transition: the Chebyshev QP at every sample of the state (before,
-//! during, after), whole-body IK reachability with joint limits and collision, and the swing
-//! limb's collision shapes swept along its path.
+//! during, after), the swing limb's collision shapes swept along its path, and `planner
+//! validate`'s posture checks on the state as stored ([`IkReachability::check_state`]: IK
+//! reachability with collision, joint-limit margins, torques, and the IK along its swings and
+//! slides).
 
 use nalgebra::{DVector, Isometry3, Point3, Vector2, Vector3};
 
@@ -8,13 +10,10 @@ use super::node::{FreeLimb, NodeContact};
 use super::settings::SearchSettings;
 use crate::balance::{BalanceStatus, ChebyshevQp, ChebyshevSettings, CoulombForces, Limiter};
 use crate::contact::{Contact, MIN_SLIDING_SPEED_MPS};
-use crate::ik::{
-    describe_shortfalls, solve_from_half_sitting, ContactTarget, IkSettings, IkStatus, IkTargets,
-    TargetMode, WholeBodyIk,
-};
-use crate::plan::{Completion, PlanState, StateKind, TorqueChecker, Trajectory};
+use crate::ik::{describe_shortfalls, ContactTarget, IkStatus, IkTargets, TargetMode};
+use crate::plan::{Completion, IkReachability, LoadedPlan, PlanState, StateKind, Trajectory};
 use crate::qp::ActiveSetSolver;
-use crate::robot::collision::{separation, Environment, RobotCollision};
+use crate::robot::collision::{separation, Environment};
 use crate::robot::{forward_kinematics, LoadedRobot, RobotData};
 use crate::scenario::Surface;
 use crate::stance::{ComConstraint, Stance};
@@ -24,8 +23,6 @@ use crate::stance::{ComConstraint, Stance};
 const SWING_PENETRATION_M: f64 = 0.005;
 /// Samples of the state the CoM candidates are taken from.
 const COM_CANDIDATE_SAMPLES: usize = 8;
-/// Slide samples checked with the whole-body IK (besides the end).
-const IK_SLIDE_SAMPLES: usize = 4;
 
 /// Radii (fraction of the weight) this close count as equal when the state's CoM is chosen.
 const RADIUS_TIE: f64 = 1e-5;
@@ -33,8 +30,8 @@ const RADIUS_TIE: f64 = 1e-5;
 /// Which check blocked a transition, with its numbers.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Blocked {
-    /// `balance`, `reachability`, `collision`, `swing_collision`, `on_surface`, `timing`,
-    /// `torque`.
+    /// `balance`, `reachability`, `collision`, `swing_collision`, `on_surface`, `timing`, or
+    /// one of `planner validate`'s posture checks (`joint_limits`, `torque`, `path`).
     pub check: &'static str,
     pub detail: String,
 }
@@ -103,11 +100,11 @@ pub struct Checker<'a> {
     qp: ChebyshevQp,
     solver: ActiveSetSolver,
     coulomb: CoulombForces,
-    ik: WholeBodyIk,
-    collision: RobotCollision,
-    environment: Environment,
+    /// `planner validate`'s IK and posture checks.
+    posture: IkReachability<'a>,
+    /// Validate's view of the scenario (its surfaces and obstacles) for the posture checks.
+    plan: LoadedPlan,
     data: RobotData,
-    torque: TorqueChecker,
     /// Balance problems solved so far.
     pub stance_checks: usize,
 }
@@ -121,8 +118,26 @@ impl<'a> Checker<'a> {
         mass_kg: f64,
         gravity_world_mps2: Vector3<f64>,
     ) -> Result<Self, crate::Error> {
-        let (collision, _warnings) =
-            RobotCollision::new(&robot.model, &robot.description.collision_ignore);
+        let plan = LoadedPlan {
+            plan: crate::plan::Plan {
+                format: crate::plan::PLAN_FORMAT.to_owned(),
+                name: String::new(),
+                description: None,
+                scenario: None,
+                robot: None,
+                mass_kg,
+                gravity_world_mps2: Some(gravity_world_mps2.into()),
+                margin: settings.margin,
+                torque_margin: Some(settings.torque_margin),
+                joint_limit_margin_rad: Some(settings.joint_limit_margin_rad),
+                surfaces: Vec::new(),
+                obstacles: Vec::new(),
+                states: Vec::new(),
+            },
+            surfaces: surfaces.to_vec(),
+            obstacles: environment.obstacles.clone(),
+            gravity_world_mps2,
+        };
         Ok(Self {
             robot,
             surfaces,
@@ -132,12 +147,9 @@ impl<'a> Checker<'a> {
             qp: ChebyshevQp::new(ChebyshevSettings::default()).map_err(crate::Error::Settings)?,
             solver: ActiveSetSolver::default(),
             coulomb: CoulombForces::default(),
-            ik: WholeBodyIk::new(&robot.model, IkSettings::default())
-                .map_err(crate::Error::Settings)?,
-            collision,
-            environment,
+            posture: IkReachability::new(robot, &plan)?,
+            plan,
             data: RobotData::new(&robot.model),
-            torque: TorqueChecker::new(&robot.model)?,
             stance_checks: 0,
         })
     }
@@ -207,7 +219,7 @@ impl<'a> Checker<'a> {
             let mut sliding = None;
             if c.sliding {
                 if let Some(t) = trajectories.iter().find(|t| t.contact == c.name) {
-                    let (p, v_world) = segment_at(t, time_s);
+                    let (p, v_world) = t.sample(time_s);
                     pose = p;
                     let v = pose.rotation.inverse() * v_world;
                     let v = Vector2::new(v.x, v.y);
@@ -419,33 +431,13 @@ impl<'a> Checker<'a> {
         for (c, f) in contacts.iter_mut().zip(&forces) {
             c.force_local_n = [f.x, f.y, f.z].map(|x| (x * 1e6).round() / 1e6);
         }
-        // The swing's sweep, then the whole-body IK at the end (and along slides).
+        // The swing's sweep, then the whole-body IK at the end.
         for t in &spec.trajectories {
             if !contacts.iter().any(|c| c.name == t.contact && c.sliding) {
                 self.sweep(t)?;
             }
         }
         let q = self.reach(&contacts, free_limbs, com, &spec.name)?;
-        for t in &spec.trajectories {
-            let sliding = contacts.iter().any(|c| c.name == t.contact && c.sliding);
-            if sliding {
-                let n = t.waypoints.len();
-                for k in 1..=IK_SLIDE_SAMPLES {
-                    let w = &t.waypoints[(k * (n - 1)) / (IK_SLIDE_SAMPLES + 1)];
-                    let mut at = contacts.clone();
-                    for c in at.iter_mut().filter(|c| c.name == t.contact) {
-                        c.pose_world_patch =
-                            crate::plan::pose_from_file(w.position_world_m, w.rpy_world_rad);
-                    }
-                    self.reach(
-                        &at,
-                        free_limbs,
-                        com,
-                        &format!("{} at t = {:.2} s", spec.name, w.time_s),
-                    )?;
-                }
-            }
-        }
         // A state without trajectories lasts at least its CoM shift at `max_com_speed_mps`
         // (its force ramps stretched with it, their completion timeouts moved as much).
         let mut duration_s = spec.duration_s;
@@ -479,24 +471,14 @@ impl<'a> Checker<'a> {
             duration_s,
             completion,
         };
-        // `planner validate`'s reachability and torque checks, on the state as it is stored
-        // (rounded poses and CoM, no free-limb targets, the same IK and seed): a state the search
-        // emits is one validation accepts, not one a different IK run happened to reach.
-        let q_stored = self.reach_targets(
-            &crate::plan::state_targets(&state, None),
-            &format!("{} (as stored)", state.name),
-        )?;
+        // `planner validate`'s posture checks, on the state as it is stored (rounded poses and
+        // CoM, no free-limb targets, the same IK and seed), through the function validate runs:
+        // a state the search emits is one validation accepts, not one a different IK run
+        // happened to reach.
         self.stance_checks += 1;
-        let stored_contacts = crate::plan::end_contacts(&state)
-            .map_err(|e| blocked("torque", format!("{}: {e}", state.name)))?;
-        self.torque
-            .check(
-                &self.robot.model,
-                &q_stored,
-                stored_contacts,
-                self.settings.torque_margin,
-            )
-            .map_err(|e| blocked("torque", format!("{}: {e}", state.name)))?;
+        self.posture
+            .check_state(&self.plan, &state)
+            .map_err(|(check, e)| blocked(check.as_str(), format!("{}: {e}", state.name)))?;
         let com_world_m = state.com_target_world_m;
         if com_world_m != <[f64; 3]>::from(com.coords) {
             // The stored (rounded) CoM is what validate checks: re-check the end there.
@@ -559,17 +541,12 @@ impl<'a> Checker<'a> {
     }
 
     /// Whole-body IK of `targets`, seeded at half-sitting moved onto the supports and pulled
-    /// towards it (as `planner validate`'s reachability check).
+    /// towards it (validate's posture query, [`IkReachability::solve`]).
     fn reach_targets(&mut self, targets: &IkTargets, what: &str) -> Result<DVector<f64>, Blocked> {
-        let result = solve_from_half_sitting(
-            &mut self.ik,
-            self.robot,
-            &mut self.data,
-            (&self.collision, &self.environment),
-            targets,
-            None,
-        )
-        .map_err(|e| blocked("reachability", format!("{what}: {e}")))?;
+        let result = self
+            .posture
+            .solve(targets, None)
+            .map_err(|e| blocked("reachability", format!("{what}: {e}")))?;
         match result.status {
             IkStatus::Reached => Ok(result.q),
             IkStatus::Unreachable(short) => Err(blocked(
@@ -616,12 +593,13 @@ impl<'a> Checker<'a> {
             }
         };
         let pose_world_patch = self.data.pose_world_frame[id.0];
-        let shapes: Vec<(usize, Isometry3<f64>)> = (0..self.collision.shapes().len())
-            .filter(|&i| carried(self.collision.shapes()[i].body))
+        let collision = self.posture.collision();
+        let shapes: Vec<(usize, Isometry3<f64>)> = (0..collision.shapes().len())
+            .filter(|&i| carried(collision.shapes()[i].body))
             .map(|i| {
                 (
                     i,
-                    pose_world_patch.inverse() * self.collision.pose_world_shape(&self.data, i),
+                    pose_world_patch.inverse() * collision.pose_world_shape(&self.data, i),
                 )
             })
             .collect();
@@ -629,9 +607,9 @@ impl<'a> Checker<'a> {
         for w in &t.waypoints[1..n - 1] {
             let pose = crate::plan::pose_from_file(w.position_world_m, w.rpy_world_rad);
             for (i, pose_patch_shape) in &shapes {
-                let shape = &self.collision.shapes()[*i];
+                let shape = &collision.shapes()[*i];
                 let pose_world_shape = pose * pose_patch_shape;
-                for o in &self.environment.obstacles {
+                for o in &self.posture.environment().obstacles {
                     if let Some(s) = separation(
                         &shape.geometry,
                         &pose_world_shape,
@@ -658,26 +636,4 @@ impl<'a> Checker<'a> {
         }
         Ok(())
     }
-}
-
-/// Pose and velocity (world) of a trajectory at `time_s`: linear between waypoints, the
-/// velocity of the segment that starts there (the last segment's at the end).
-fn segment_at(t: &Trajectory, time_s: f64) -> (Isometry3<f64>, Vector3<f64>) {
-    let w = &t.waypoints;
-    let last = w.len() - 1;
-    let k = w[..last]
-        .iter()
-        .rposition(|p| p.time_s <= time_s + 1e-12)
-        .unwrap_or(0)
-        .min(last - 1);
-    let (a, b) = (&w[k], &w[k + 1]);
-    let dt = b.time_s - a.time_s;
-    let s = ((time_s - a.time_s) / dt).clamp(0.0, 1.0);
-    let lerp = |x: [f64; 3], y: [f64; 3]| [0, 1, 2].map(|i| x[i] + (y[i] - x[i]) * s);
-    let pose = crate::plan::pose_from_file(
-        lerp(a.position_world_m, b.position_world_m),
-        lerp(a.rpy_world_rad, b.rpy_world_rad),
-    );
-    let v = (Vector3::from(b.position_world_m) - Vector3::from(a.position_world_m)) / dt;
-    (pose, v)
 }

@@ -215,6 +215,9 @@ pub fn plan_scenario(
         margin: settings.margin,
         torque_margin: (settings.torque_margin != DEFAULT_TORQUE_MARGIN)
             .then_some(settings.torque_margin),
+        joint_limit_margin_rad: (settings.joint_limit_margin_rad
+            != crate::ik::DEFAULT_JOINT_LIMIT_MARGIN_RAD)
+            .then_some(settings.joint_limit_margin_rad),
         surfaces: scenario.file.surfaces.clone(),
         obstacles: scenario.file.obstacles.clone(),
         states,

@@ -360,12 +360,13 @@ impl MoveRunner<'_, '_> {
                 // force; the balance distributes its force once it has landed.
                 let normal_force_n = normal_force_n.unwrap_or(AUXILIARY_LANDING_FORCE_N);
                 let normal_force_n = &normal_force_n;
-                // Three swing shapes (`planner::timing`), each tried when the one before's
-                // sweep collides: `swing` lifts off along the start patch's normal by the swing
+                // Swing shapes (`planner::timing`), each tried when the one before's sweep
+                // collides or validate's path check (the IK at every waypoint and between) does
+                // not reach it: `swing` lifts off along the start patch's normal by the swing
                 // height and lands along the surface's; `reach` goes straight to the approach
                 // point above the target (a limb in free space); `reach_from_standoff` lines up
-                // with the target's normal 10 cm out first. The last 3 cm of each are timed at
-                // the placement's approach speed.
+                // with the target's normal 10 cm out first; then the swing at half and at twice
+                // its height. The last 3 cm of each are timed at the placement's approach speed.
                 let options = TimingOptions {
                     duration: duration_s.map_or(DurationGoal::Fastest, DurationGoal::AtLeast),
                     approach_speed_mps: *approach_speed_mps,
@@ -374,6 +375,8 @@ impl MoveRunner<'_, '_> {
                     swing(&start, &end, s.swing_height_m, APPROACH_DISTANCE_M),
                     reach(&start, &end, APPROACH_DISTANCE_M),
                     reach_from_standoff(&start, &end, STANDOFF_DISTANCE_M, APPROACH_DISTANCE_M),
+                    swing(&start, &end, 0.5 * s.swing_height_m, APPROACH_DISTANCE_M),
+                    swing(&start, &end, 2.0 * s.swing_height_m, APPROACH_DISTANCE_M),
                 ];
                 let mut last = None;
                 for shape in shapes {
@@ -415,7 +418,9 @@ impl MoveRunner<'_, '_> {
                             last = None;
                             break;
                         }
-                        Err(b) if b.check == "swing_collision" => last = Some(b),
+                        Err(b) if b.check == "swing_collision" || b.check == "path" => {
+                            last = Some(b)
+                        }
                         Err(b) => return Err(b),
                     }
                 }

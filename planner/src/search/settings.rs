@@ -15,6 +15,9 @@ pub struct SearchSettings {
     /// Fraction of every joint's effort limit the static torques of each state's posture must
     /// leave free (`|τ| ≤ (1 − torque_margin) effort`, see `docs/torque.md`).
     pub torque_margin: f64,
+    /// Smallest distance of every joint of each state's IK posture to its limits, rad: the
+    /// IK's limit avoidance and `planner validate`'s `joint_limits` check.
+    pub joint_limit_margin_rad: f64,
     /// Largest number of stances expanded before the search gives up.
     pub max_nodes: usize,
     /// Wall-clock budget, s: the only time-dependent branch of the search (the cut-off).
@@ -81,6 +84,7 @@ impl Default for SearchSettings {
         Self {
             margin: 0.001,
             torque_margin: crate::plan::DEFAULT_TORQUE_MARGIN,
+            joint_limit_margin_rad: crate::ik::DEFAULT_JOINT_LIMIT_MARGIN_RAD,
             max_nodes: 400,
             max_time_s: 120.0,
             max_step_m: 0.25,
@@ -121,6 +125,7 @@ impl SearchSettings {
         if let Some(f) = file {
             s.margin = f.margin.unwrap_or(s.margin);
             s.torque_margin = f.torque_margin.unwrap_or(s.torque_margin);
+            s.joint_limit_margin_rad = f.joint_limit_margin_rad.unwrap_or(s.joint_limit_margin_rad);
             s.max_nodes = f.max_nodes.unwrap_or(s.max_nodes);
             s.max_time_s = f.max_time_s.unwrap_or(s.max_time_s);
             s.max_step_m = f.max_step_m.unwrap_or(s.max_step_m);
@@ -186,6 +191,15 @@ impl SearchSettings {
         }
         if !(self.torque_margin.is_finite() && (0.0..1.0).contains(&self.torque_margin)) {
             return Err(InvalidValue::new("torque_margin", "must be in [0, 1)"));
+        }
+        let max = crate::plan::MAX_JOINT_LIMIT_MARGIN_RAD;
+        if !(self.joint_limit_margin_rad.is_finite()
+            && (0.0..=max).contains(&self.joint_limit_margin_rad))
+        {
+            return Err(InvalidValue::new(
+                "joint_limit_margin_rad",
+                format!("must be in [0, {max}] rad"),
+            ));
         }
         if self.max_nodes == 0 || self.candidates_per_surface == 0 {
             return Err(InvalidValue::new(
