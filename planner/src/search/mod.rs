@@ -130,6 +130,30 @@ pub fn plan_scenario(
             )));
         }
     }
+    // `planner validate`'s surface_friction: no contact's μ above its surface's (a plan made
+    // from such a start failed its own validation, exit 3; found by tests/plan_random.rs).
+    for (i, (f, c)) in scenario
+        .file
+        .start
+        .contacts
+        .iter()
+        .zip(scenario.start.contacts())
+        .enumerate()
+    {
+        if let Some(surface) = scenario.surfaces.iter().find(|s| s.name == f.surface) {
+            if c.friction.get() > surface.friction {
+                return Err(invalid(InvalidValue::new(
+                    format!("start.contacts[{i}].contact.friction"),
+                    format!(
+                        "μ = {} exceeds that of its surface `{}` (μ = {})",
+                        c.friction.get(),
+                        surface.name,
+                        surface.friction
+                    ),
+                )));
+            }
+        }
+    }
     let start_contacts: Vec<NodeContact> = scenario
         .file
         .start
