@@ -8,7 +8,7 @@ use scenario_tests::{planner, stderr, stdout, workspace_root};
 
 const EXAMPLE: &str = "planner/src/plan/testdata/example.plan.json";
 /// Checks per state (`planner::plan::Check::ALL`).
-const CHECKS: usize = 16;
+const CHECKS: usize = 18;
 
 /// A scratch directory of this test under the target directory.
 fn scratch(name: &str) -> PathBuf {
@@ -64,7 +64,7 @@ fn the_example_plan_validates() {
     let text = stdout(&out);
     assert_eq!(out.status.code(), Some(0), "{text}{}", stderr(&out));
     assert!(
-        text.contains("FEASIBLE: 8 states × 16 checks passed"),
+        text.contains("FEASIBLE: 8 states × 18 checks passed"),
         "{text}"
     );
     assert!(
@@ -231,12 +231,16 @@ fn the_junit_report_has_a_testcase_per_state_and_check() {
     assert_eq!(count_tag(&xml, "testsuite"), 2);
     assert_eq!(count_tag(&xml, "testcase"), 2 * 8 * CHECKS);
     // The moved CoM breaks the stored forces' equilibrium and the balance, the IK cannot
-    // reach it either, and so the torque check has no posture.
-    assert_eq!(count_tag(&xml, "failure"), 4, "{xml}");
-    assert!(
-        xml.contains("type=\"torque\">no posture to check: unreachable"),
-        "{xml}"
-    );
+    // reach it either, and so the joint-limit and torque checks have no posture.
+    assert_eq!(count_tag(&xml, "failure"), 5, "{xml}");
+    for check in ["joint_limits", "torque"] {
+        assert!(
+            xml.contains(&format!(
+                "type=\"{check}\">no posture to check: unreachable"
+            )),
+            "{xml}"
+        );
+    }
     assert!(xml.contains("type=\"equilibrium\">"), "{xml}");
     assert!(xml.contains("type=\"reachability\">unreachable: "), "{xml}");
     // Every opened element is closed (self-closing tags are not used).
@@ -253,7 +257,7 @@ fn the_junit_report_has_a_testcase_per_state_and_check() {
             "{tag}"
         );
     }
-    assert!(xml.contains(&format!("tests=\"{}\" failures=\"4\"", 2 * 8 * CHECKS)));
+    assert!(xml.contains(&format!("tests=\"{}\" failures=\"5\"", 2 * 8 * CHECKS)));
     assert!(
         xml.contains("name=\"balance\">\n      <failure message=\"t = 0.000 s: Chebyshev radius")
     );
