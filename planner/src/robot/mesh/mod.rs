@@ -1,23 +1,26 @@
-//! Collision meshes named by a URDF: file resolution, our small STL / OBJ readers, and their errors.
+//! Collision meshes named by a URDF: file resolution, and their vertices.
 //!
 //! Only what a convex hull needs is read: the vertex positions. Formats (by file extension,
 //! case-insensitive):
-//! - `.stl`, binary or ASCII ([`stl`]); a file whose size is exactly `84 + 50 n` for the triangle
-//!   count `n` in its header is binary, else a file starting with `solid` is ASCII.
-//! - `.obj`, Wavefront: the `v x y z [w]` lines ([`obj`]); faces, normals and the rest are ignored.
+//! - `.stl`, binary or ASCII, and `.obj`, Wavefront (the vertices its faces use): read by the
+//!   `mesh-loader` crate;
+//! - `.dae`, COLLADA: every geometry the scene instances, moved by its node chain and scaled by
+//!   the document's `<unit>` ([`collada`], our reader: see there why not `mesh-loader`'s).
 //!
-//! Anything else (`.dae`, `.ply`, ...) is [`MeshError::UnsupportedFormat`]. No reader panics on a
+//! Anything else (`.ply`, ...) is [`MeshError::UnsupportedFormat`]. No reader panics on a
 //! malformed file: every problem is a [`MeshError`], which the loader turns into a warning.
 
-mod obj;
+mod collada;
 mod resolve;
-mod stl;
 
 pub use resolve::{resolve_mesh_path, PACKAGE_PATH_ENV};
 
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Point3, Vector3};
+
+/// The mesh formats read, by lower-case file extension, with the name errors use.
+const FORMATS: [(&str, &str); 3] = [("stl", "STL"), ("obj", "OBJ"), ("dae", "COLLADA")];
 
 /// Why a collision mesh could not be read.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -36,14 +39,13 @@ pub enum MeshError {
     /// The file exists but could not be read.
     #[error("cannot read {}: {message}", path.display())]
     Io { path: PathBuf, message: String },
-    /// A format we do not read (only STL and OBJ).
-    #[error("unsupported mesh format `{extension}` (only .stl and .obj are read)")]
+    /// A format we do not read (only STL, OBJ and COLLADA).
+    #[error("unsupported mesh format `{extension}` (only .stl, .obj and .dae are read)")]
     UnsupportedFormat { extension: String },
-    /// The file does not follow its format; `location` is a line (text) or byte offset (binary).
-    #[error("malformed {format} at {location}: {problem}")]
+    /// The file does not follow its format, as the reader reported it.
+    #[error("malformed {format}: {problem}")]
     Malformed {
         format: &'static str,
-        location: String,
         problem: String,
     },
     /// The vertices span no volume (fewer than 4, all on a plane, or a zero scale).
@@ -51,7 +53,8 @@ pub enum MeshError {
     Degenerate { count: usize },
 }
 
-/// Vertices of the mesh file at `path`, multiplied by `scale` (the URDF `scale` attribute, per axis).
+/// Vertices of the mesh file at `path` (in metres, for COLLADA after its node transforms and
+/// unit), multiplied by `scale` (the URDF `scale` attribute, per axis).
 pub fn read_mesh_vertices(
     path: &Path,
     scale: &Vector3<f64>,
@@ -61,9 +64,9 @@ pub fn read_mesh_vertices(
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
-    if extension != "stl" && extension != "obj" {
+    let Some(&(_, format)) = FORMATS.iter().find(|(ext, _)| *ext == extension) else {
         return Err(MeshError::UnsupportedFormat { extension });
-    }
+    };
     let bytes = std::fs::read(path).map_err(|e| {
         if e.kind() == std::io::ErrorKind::NotFound {
             MeshError::NotFound {
@@ -76,62 +79,35 @@ pub fn read_mesh_vertices(
             }
         }
     })?;
-    let mut points = if extension == "stl" {
-        stl::parse_stl(&bytes)?
+    let malformed = |problem: String| MeshError::Malformed { format, problem };
+    let read = if extension == "dae" {
+        collada::parse_collada(&bytes)?
     } else {
-        obj::parse_obj(&bytes)?
+        let loader = mesh_loader::Loader::default();
+        let scene = if extension == "stl" {
+            loader.load_stl_from_slice(&bytes, path)
+        } else {
+            loader.load_obj_from_slice(&bytes, path)
+        }
+        .map_err(|e| malformed(e.to_string()))?;
+        scene
+            .meshes
+            .iter()
+            .flat_map(|m| &m.vertices)
+            .map(|v| Point3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
+            .collect()
     };
-    for p in &mut points {
-        p.coords.component_mul_assign(scale);
-    }
-    Ok(points)
-}
-
-/// Parses a decimal number, as a typed problem on failure (NaN and infinities are refused).
-/// The points of every line `KEYWORD x y z …` in a text mesh format (OBJ's `v`, ASCII STL's
-/// `vertex`); other lines are ignored, and a file with no such line is malformed.
-fn parse_vertex_lines(
-    bytes: &[u8],
-    keyword: &str,
-    format: &'static str,
-) -> Result<Vec<Point3<f64>>, MeshError> {
-    let text = String::from_utf8_lossy(bytes);
-    let mut points = Vec::new();
-    for (k, line) in text.lines().enumerate() {
-        let mut tokens = line.split_whitespace();
-        if tokens.next() != Some(keyword) {
-            continue;
+    let mut points = Vec::with_capacity(read.len());
+    for p in read {
+        if !p.coords.iter().all(|c| c.is_finite()) {
+            return Err(malformed(format!("a vertex is not finite ({p})")));
         }
-        let malformed = |problem: String| MeshError::Malformed {
-            format,
-            location: format!("line {}", k + 1),
-            problem,
-        };
-        let mut xyz = [0.0; 3];
-        for c in &mut xyz {
-            let token = tokens
-                .next()
-                .ok_or_else(|| malformed(format!("`{keyword}` needs three coordinates")))?;
-            *c = parse_coordinate(token).map_err(malformed)?;
-        }
-        points.push(Point3::from(xyz));
+        points.push(Point3::from(p.coords.component_mul(scale)));
     }
     if points.is_empty() {
-        return Err(MeshError::Malformed {
-            format,
-            location: "end of file".into(),
-            problem: format!("no `{keyword}` line"),
-        });
+        return Err(malformed("no vertex in the file".into()));
     }
     Ok(points)
-}
-
-fn parse_coordinate(token: &str) -> Result<f64, String> {
-    match token.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
-        Ok(v) => Err(format!("coordinate `{token}` is not finite ({v})")),
-        Err(_) => Err(format!("`{token}` is not a number")),
-    }
 }
 
 #[cfg(test)]
@@ -265,6 +241,87 @@ mod tests {
             + 1e-3
     }
 
+    /// A tetrahedron in millimetres (`<unit meter="0.001">`), its geometry instanced by a child
+    /// node translated 100 mm along x, inside a parent node rotated 90° about z.
+    const TETRAHEDRON_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="millimeter" meter="0.001"/><up_axis>Z_UP</up_axis></asset>
+  <library_geometries>
+    <geometry id="tet" name="tet"><mesh>
+      <source id="tet-pos">
+        <float_array id="tet-pos-array" count="12">10 0 0  0 20 0  0 0 30  0 0 0</float_array>
+        <technique_common><accessor source="#tet-pos-array" count="4" stride="3">
+          <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+        </accessor></technique_common>
+      </source>
+      <vertices id="tet-vtx"><input semantic="POSITION" source="#tet-pos"/></vertices>
+      <triangles count="4"><input semantic="VERTEX" source="#tet-vtx" offset="0"/>
+        <p>0 1 2 0 1 3 0 2 3 1 2 3</p></triangles>
+    </mesh></geometry>
+  </library_geometries>
+  <library_visual_scenes>
+    <visual_scene id="Scene" name="Scene">
+      <node id="parent" name="parent"><rotate>0 0 1 90</rotate>
+        <node id="child" name="child"><translate>100 0 0</translate>
+          <instance_geometry url="#tet"/>
+        </node>
+      </node>
+    </visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#Scene"/></scene>
+</COLLADA>
+"##;
+
+    #[test]
+    fn collada_vertices_get_their_node_transforms_and_unit() {
+        let tmp = TempDir::new("mesh_collada");
+        let file = tmp.0.join("tet.DAE");
+        std::fs::write(&file, TETRAHEDRON_DAE).expect("write");
+        let points = read_mesh_vertices(&file, &Vector3::new(1.0, 1.0, 2.0)).expect("reads");
+        // By hand: p_world = unit · R_z(90°) · (p + (100, 0, 0)), R_z(90°)(x, y, z) = (−y, x, z),
+        // then the URDF scale (1, 1, 2).
+        let by_hand = |p: [f64; 3]| {
+            let moved = [p[0] + 100.0, p[1], p[2]];
+            let turned = [-moved[1], moved[0], moved[2]];
+            Point3::new(turned[0] * 1e-3, turned[1] * 1e-3, turned[2] * 1e-3 * 2.0)
+        };
+        let expected: Vec<_> = [
+            [10.0, 0.0, 0.0],
+            [0.0, 20.0, 0.0],
+            [0.0, 0.0, 30.0],
+            [0.0; 3],
+        ]
+        .map(by_hand)
+        .to_vec();
+        for e in &expected {
+            assert!(
+                points.iter().any(|p| (p - e).norm() < 1e-9),
+                "{e} not in {points:?}"
+            );
+        }
+        for p in &points {
+            assert!(
+                expected.iter().any(|e| (p - e).norm() < 1e-9),
+                "{p} unexpected"
+            );
+        }
+        // Through the URDF loader, the link gets the hull of those four vertices (parry computes
+        // hulls in f32: equal within 1e-6 m).
+        let xml = urdf(&[("collada", collision("tet.DAE", Some("1 1 2")))]);
+        let loaded = load(&tmp.0, &xml);
+        assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
+        let (declared, _) = shape_of(&loaded, "collada");
+        match declared {
+            Geometry::ConvexHull { vertices_m, .. } => {
+                assert_eq!(vertices_m.len(), 4);
+                for v in &vertices_m {
+                    assert!(expected.iter().any(|e| (v - e).norm() < 1e-6), "{v}");
+                }
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
     #[test]
     fn stl_and_obj_meshes_become_convex_hulls_with_their_scale() {
         let tmp = TempDir::new("mesh_hulls");
@@ -349,15 +406,13 @@ mod tests {
             assert!(
                 matches!(
                     w.mesh_error,
-                    Some(MeshError::Malformed {
-                        format: "binary STL",
-                        ..
-                    })
+                    Some(MeshError::Malformed { format: "STL", .. })
                 ),
                 "{w}"
             );
             assert!(
-                w.to_string().contains("cut.stl") && w.to_string().contains("truncated"),
+                w.to_string().contains("cut.stl")
+                    && w.to_string().contains("invalid as binary STL"),
                 "{w}"
             );
         }
@@ -391,15 +446,17 @@ mod tests {
     fn missing_unsupported_and_garbage_files_warn_naming_file_and_link() {
         let tmp = TempDir::new("mesh_missing");
         std::fs::write(tmp.0.join("arm.dae"), "<COLLADA/>").expect("write");
+        std::fs::write(tmp.0.join("arm.ply"), "ply\n").expect("write");
         std::fs::write(tmp.0.join("noise.stl"), [7u8; 20]).expect("write");
         std::fs::write(
             tmp.0.join("flat.obj"),
-            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n",
         )
         .expect("write");
         let xml = urdf(&[
             ("missing", collision("meshes/ghost.stl", None)),
             ("collada", collision("arm.dae", None)),
+            ("ply", collision("arm.ply", None)),
             ("noise", collision("noise.stl", None)),
             ("flat", collision("flat.obj", None)),
             (
@@ -426,7 +483,18 @@ mod tests {
         );
         let w = by_link("collada");
         assert!(
-            matches!(&w.mesh_error, Some(MeshError::UnsupportedFormat { extension }) if extension == "dae"),
+            matches!(
+                &w.mesh_error,
+                Some(MeshError::Malformed {
+                    format: "COLLADA",
+                    ..
+                })
+            ),
+            "{w}"
+        );
+        let w = by_link("ply");
+        assert!(
+            matches!(&w.mesh_error, Some(MeshError::UnsupportedFormat { extension }) if extension == "ply"),
             "{w}"
         );
         let w = by_link("noise");
@@ -436,7 +504,7 @@ mod tests {
         );
         let w = by_link("flat");
         assert!(
-            matches!(w.mesh_error, Some(MeshError::Degenerate { count: 4 })),
+            matches!(w.mesh_error, Some(MeshError::Degenerate { count: 6 })),
             "{w}"
         );
         let w = by_link("nopkg");
@@ -444,7 +512,7 @@ mod tests {
             matches!(w.mesh_error, Some(MeshError::PackageNotFound { .. })),
             "{w}"
         );
-        assert_eq!(loaded.warnings.len(), 5);
+        assert_eq!(loaded.warnings.len(), 6);
         let (collision, _) = RobotCollision::new(&loaded.model, &[]);
         assert!(collision.shapes().is_empty());
     }
