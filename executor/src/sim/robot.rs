@@ -147,6 +147,29 @@ fn model_error(element: impl Into<String>, problem: impl Into<String>) -> SimErr
     }
 }
 
+/// Refuses a model with a body that has mass or a contact surface but no collision shape (a
+/// mesh that could not be read): its collider would be missing and the robot would fall through
+/// the floor, or stand on nothing, silently.
+fn refuse_shape_gaps(model: &RobotModel) -> Result<(), SimError> {
+    let gaps: Vec<_> = planner::robot::check_gaps::bodies_without_collision(model)
+        .into_iter()
+        .filter(|g| g.is_error())
+        .collect();
+    if gaps.is_empty() {
+        return Ok(());
+    }
+    let list: Vec<String> = gaps.iter().map(|g| g.to_string()).collect();
+    Err(model_error(
+        format!("{} collision shapes", model.source().display()),
+        format!(
+            "{} bod{} would have no collider in the simulation: {} (see the loader's warnings and `planner robot check`)",
+            gaps.len(),
+            if gaps.len() == 1 { "y" } else { "ies" },
+            list.join("; ")
+        ),
+    ))
+}
+
 /// Mass, centre of mass and inertia about it of a model body, from its spatial inertia.
 fn mass_properties(model: &RobotModel, body: usize) -> Result<MassProperties, SimError> {
     let b = &model.bodies()[body];
@@ -239,6 +262,7 @@ impl SimRobot {
         if let Some(k) = q0.iter().position(|v| !v.is_finite()) {
             return Err(SimError::Configuration(format!("q[{k}] is not finite")));
         }
+        refuse_shape_gaps(model)?;
         let mut world = SimWorld::new(environment, &options)?;
         let nb = model.bodies().len();
         world.track_bodies(nb);

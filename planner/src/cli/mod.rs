@@ -4,6 +4,7 @@ mod balance;
 mod plan;
 mod pose;
 mod preview;
+mod robot;
 mod strip;
 mod svg;
 mod validate;
@@ -109,6 +110,9 @@ enum Command {
         #[arg(short = 'o', long = "output", value_name = "REPORT")]
         output: Option<PathBuf>,
     },
+    /// Robot descriptions: `planner robot check DIR` (exit 0 ok, 1 problems found, 2 bad input).
+    #[command(subcommand)]
+    Robot(robot::RobotCommand),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -152,6 +156,7 @@ pub fn run(cli: Cli) -> Result<Outcome, planner::Error> {
             output,
             quiet,
         } => plan::run(&scenario, &output, quiet),
+        Command::Robot(command) => robot::run(&command),
         Command::Validate {
             plans,
             format,

@@ -4,7 +4,8 @@
 
 use std::fmt::Write as _;
 
-use nalgebra::{Isometry3, Point3, Vector2, Vector3};
+use nalgebra::{Point3, Vector2, Vector3};
+use planner::robot::check_support::convex_hull_2d;
 
 /// One thing to draw: a convex outline (world points, hulled per view) with its style.
 pub struct Item {
@@ -59,45 +60,7 @@ fn views() -> [View; 3] {
     ]
 }
 
-/// Convex hull of 2-D points (Andrew's monotone chain), counter-clockwise.
-fn hull(mut points: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
-    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    points.dedup_by(|a, b| (*a - *b).norm() < 1e-12);
-    if points.len() < 3 {
-        return points;
-    }
-    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
-        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
-    };
-    let mut lower: Vec<Vector2<f64>> = Vec::new();
-    for p in &points {
-        while lower.len() >= 2 && cross(&lower[lower.len() - 2], &lower[lower.len() - 1], p) <= 0.0
-        {
-            lower.pop();
-        }
-        lower.push(*p);
-    }
-    let mut upper: Vec<Vector2<f64>> = Vec::new();
-    for p in points.iter().rev() {
-        while upper.len() >= 2 && cross(&upper[upper.len() - 2], &upper[upper.len() - 1], p) <= 0.0
-        {
-            upper.pop();
-        }
-        upper.push(*p);
-    }
-    lower.pop();
-    upper.pop();
-    lower.extend(upper);
-    lower
-}
-
-/// World corners of a rectangle of half-extents `hx`, `hy` in the plane of `pose`.
-pub fn rectangle(pose: &Isometry3<f64>, hx: f64, hy: f64) -> Vec<Point3<f64>> {
-    [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-        .iter()
-        .map(|(sx, sy)| pose * Point3::new(sx * hx, sy * hy, 0.0))
-        .collect()
-}
+pub use planner::robot::check_support::rectangle_corners as rectangle;
 
 /// The SVG text.
 pub fn render(title: &str, items: &[Item], markers: &[Marker], legend: &[LegendEntry]) -> String {
@@ -321,7 +284,7 @@ fn draw_items(
     order.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
     for (_, _, k) in order {
         let item = &items[k];
-        let outline = hull(item.points_world.iter().map(to_screen).collect());
+        let outline = convex_hull_2d(item.points_world.iter().map(to_screen).collect());
         if outline.len() < 2 {
             continue;
         }
@@ -356,21 +319,4 @@ fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn hull_of_a_square_with_an_inner_point() {
-        let h = hull(vec![
-            Vector2::new(0.0, 0.0),
-            Vector2::new(1.0, 0.0),
-            Vector2::new(0.5, 0.5),
-            Vector2::new(1.0, 1.0),
-            Vector2::new(0.0, 1.0),
-        ]);
-        assert_eq!(h.len(), 4);
-    }
 }

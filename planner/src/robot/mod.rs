@@ -3,6 +3,11 @@
 //! Read [`model`] for the tree and frame conventions, [`configuration`] for the layout of `q` and `v`,
 //! [`jacobian`] for the Jacobian layout and [`description`] for the contact-surface convention.
 
+pub mod check;
+pub mod check_gaps;
+pub mod check_pairs;
+pub mod check_sole;
+pub mod check_support;
 pub mod collision;
 pub mod com;
 pub mod configuration;
