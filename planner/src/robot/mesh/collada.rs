@@ -21,6 +21,9 @@ use roxmltree::{Document, Node};
 
 use super::MeshError;
 
+/// Receives each instanced geometry's id and its node chain's transform.
+type AddGeometry<'f> = dyn FnMut(&str, &Matrix4<f64>) -> Result<(), MeshError> + 'f;
+
 fn malformed(problem: impl Into<String>) -> MeshError {
     MeshError::Malformed {
         format: "COLLADA",
@@ -163,11 +166,7 @@ fn visual_scene<'a, 'i>(root: &Node<'a, 'i>) -> Result<Option<Node<'a, 'i>>, Mes
 }
 
 /// Visits a node: its transform after `parent`, its geometries, its child nodes.
-fn walk(
-    node: &Node,
-    parent: &Matrix4<f64>,
-    add: &mut dyn FnMut(&str, &Matrix4<f64>) -> Result<(), MeshError>,
-) -> Result<(), MeshError> {
+fn walk(node: &Node, parent: &Matrix4<f64>, add: &mut AddGeometry) -> Result<(), MeshError> {
     let mut m = *parent;
     for element in node.children().filter(|c| c.is_element()) {
         let name = element.tag_name().name();
