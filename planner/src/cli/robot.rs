@@ -29,8 +29,8 @@ pub struct CheckArgs {
     /// Print the report as JSON instead of text.
     #[arg(long)]
     json: bool,
-    /// Random configurations for the self-collision study.
-    #[arg(long, default_value_t = 1000)]
+    /// Random configurations for the self-collision study (at least 1).
+    #[arg(long, default_value_t = 1000, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     samples: usize,
     /// Seed of the random configurations.
     #[arg(long, default_value_t = 1)]
