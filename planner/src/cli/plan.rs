@@ -19,7 +19,7 @@ pub fn run(scenario_path: &Path, output: &Path, quiet: bool) -> Result<Outcome, 
         &description_file(&scenario.robot_dir)?,
         &LoadOptions::default(),
     )?;
-    super::robot::warn_collision_gaps("planner plan", &robot);
+    super::robot::warn_collision_gaps("planner plan", &robot, quiet);
     let settings = SearchSettings::with_file(scenario.file.planning.as_ref());
     let (outcome, stats) = plan_scenario(
         &scenario,

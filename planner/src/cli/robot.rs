@@ -74,8 +74,8 @@ pub fn run(command: &RobotCommand) -> Result<Outcome, planner::Error> {
 
 /// Prints, for a robot about to be planned for, the collision meshes that could not be read and
 /// the bodies left without collision shape, with a prominent count: their collisions are not
-/// checked. Bodies whose URDF declares no collision element get one note line.
-pub fn warn_collision_gaps(command: &str, robot: &LoadedRobot) {
+/// checked. Bodies whose URDF declares no collision element get one note line (not when `quiet`).
+pub fn warn_collision_gaps(command: &str, robot: &LoadedRobot, quiet: bool) {
     let gaps = planner::robot::check_gaps::bodies_without_collision(&robot.model);
     let source = robot.model.source().display();
     let meshes: Vec<_> = robot
@@ -99,7 +99,7 @@ pub fn warn_collision_gaps(command: &str, robot: &LoadedRobot) {
             if errors.len() == 1 { "y" } else { "ies" }
         );
     }
-    if !notes.is_empty() {
+    if !notes.is_empty() && !quiet {
         let names: Vec<&str> = notes.iter().map(|g| g.body.as_str()).collect();
         errln!(
             "{command}: note: {} bod{} with mass declare no collision shape in the URDF (not collision-checked): {}",
