@@ -13,6 +13,10 @@ use crate::control::tasks::contact::ContactCommand;
 use crate::control::tasks::regulated_admittance_gain;
 use crate::control::tasks::release::{ReleaseCommand, ReleasePhase};
 
+/// A held contact planned at this fraction of its upper normal-force bound or more has its
+/// load regulated to the Chebyshev QP's.
+const NEAR_BOUND_FRACTION: f64 = 0.75;
+
 impl Controller {
     /// The state's contacts' commands ([`ContactCommand`]).
     pub(super) fn contact_commands(&mut self, time: f64, t_state: f64) {
@@ -53,6 +57,15 @@ impl Controller {
             let soft = com_force_active
                 && role == ContactRole::Regulated
                 && (plane.rotation * Vector3::z()).z >= MIN_NORMAL_Z;
+            // A held contact planned near its upper force bound has its load regulated to the
+            // Chebyshev QP's (admittance rows, as a regulated contact): left to the closed chain,
+            // an error of a few tens of newtons reaches the bound (the steep slope's rail hand,
+            // planned at 131 N of 150 N, carried 171 N). Feet planned far below theirs (≤ 48 %
+            // of 800 N) keep what the chain gives them.
+            let near_bound = c
+                .normal_force_bounds_n
+                .and_then(|b| b.max)
+                .is_some_and(|max| c.force_target_local_n[2] >= NEAR_BOUND_FRACTION * max);
             let gain = if soft {
                 regulated_admittance_gain(s, f_target.abs().max(0.5 * self.weight_n))
             } else {
@@ -73,6 +86,7 @@ impl Controller {
                 normal_force_target_n: f_target,
                 normal_admittance_gain_mps_per_n: gain,
                 measured: self.measured[slot],
+                regulate_held: role == ContactRole::Held && near_bound && in_balance,
             });
         }
     }

@@ -40,9 +40,11 @@ pub struct ContactCommand {
     pub in_balance: bool,
     /// The normal force to regulate, N.
     pub normal_force_target_n: f64,
-    /// The normal admittance gain, m/s per N (the regulated gain at this target or softened).
+    /// The normal admittance gain, m/s per N (the regulated gain at this target, or softened).
     pub normal_admittance_gain_mps_per_n: f64,
     pub measured: Option<PatchWrench>,
+    /// A held contact whose normal force is regulated (admittance rows instead of hard ones).
+    pub regulate_held: bool,
 }
 
 /// The current state's contacts.
@@ -76,7 +78,7 @@ impl Task for ContactTasks {
         for c in &self.commands {
             frame_jacobian(cx.model, cx.data, c.frame, &mut cx.scratch.frame);
             let pose = cx.data.pose_world_frame[c.frame.0];
-            if c.role == ContactRole::Held {
+            if c.role == ContactRole::Held && !c.regulate_held {
                 held_rows(cx, qp, c, &pose);
             } else {
                 let height_ref = &mut self.normal_ref_m[c.slot];
@@ -87,9 +89,12 @@ impl Task for ContactTasks {
 }
 
 /// A held contact: `J v = K e + push n` as hard rows. The push is the normal-force admittance
-/// once the patch touches: it cannot move into the surface, so the push integrates into the
-/// joint targets and the servos press harder, until the measured normal force is the
-/// Chebyshev QP's.
+/// once the patch touches (gain `held_force_admittance_mps_per_n`, 0 by default: a held foot
+/// keeps what the closed chain gives it): it cannot move into the surface, so the push
+/// integrates into the joint targets and the servos press harder, until the measured normal
+/// force is the Chebyshev QP's. (A held contact planned near its force bound is regulated
+/// instead, [`ContactCommand::regulate_held`]: pinned by these rows, a push can only move it
+/// away by `push / K`, 5 mm.)
 fn held_rows(
     cx: &mut TaskContext<'_>,
     qp: &mut WholeBodyQp,
@@ -108,7 +113,7 @@ fn held_rows(
             let normal = c.plane_world.rotation * Vector3::z();
             normal
                 * admittance::normal_velocity_mps(
-                    s.held_force_admittance_mps_per_n,
+                    cx.settings.held_force_admittance_mps_per_n,
                     c.desired_force_local_n.z,
                     w.force_local_n.z,
                     s.max_held_admittance_speed_mps,
