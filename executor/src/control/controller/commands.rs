@@ -60,12 +60,16 @@ impl Controller {
             // A held contact planned near its upper force bound has its load regulated to the
             // Chebyshev QP's (admittance rows, as a regulated contact): left to the closed chain,
             // an error of a few tens of newtons reaches the bound (the steep slope's rail hand,
-            // planned at 131 N of 150 N, carried 171 N). Feet planned far below theirs (≤ 48 %
-            // of 800 N) keep what the chain gives them.
-            let near_bound = c
-                .normal_force_bounds_n
-                .and_then(|b| b.max)
-                .is_some_and(|max| c.force_target_local_n[2] >= NEAR_BOUND_FRACTION * max);
+            // planned at 131 N of 150 N, carried 171 N). Only a contact planned to carry less
+            // than half the weight: the others can take what it sheds. Feet planned far below
+            // their bound (HRP-4: ≤ 48 % of 800 N) keep what the chain gives them, and so does a
+            // foot carrying the robot alone (JVRC-1 on one foot: 612 N, 77 % of 800 N; regulated,
+            // it fell in its first weight shift).
+            let planned_n = c.force_target_local_n[2];
+            let near_bound = planned_n < 0.5 * self.weight_n
+                && c.normal_force_bounds_n
+                    .and_then(|b| b.max)
+                    .is_some_and(|max| planned_n >= NEAR_BOUND_FRACTION * max);
             let gain = if soft {
                 regulated_admittance_gain(s, f_target.abs().max(0.5 * self.weight_n))
             } else {
