@@ -29,8 +29,8 @@ pub fn run(scenario_path: &Path, output: &Path, quiet: bool) -> Result<Outcome, 
         if quiet { 0 } else { 10 },
     )?;
     errln!(
-        "planner plan: {} stances expanded, {} moves tried ({} blocked), {} balance checks in {:.2} s",
-        stats.nodes_expanded, stats.moves_tried, stats.moves_blocked, stats.stance_checks, stats.elapsed_s
+        "planner plan: {} stances expanded, {} moves tried ({} blocked, {} of them when their paths were checked before expansion), {} balance checks in {:.2} s",
+        stats.nodes_expanded, stats.moves_tried, stats.moves_blocked, stats.nodes_rejected, stats.stance_checks, stats.elapsed_s
     );
     match outcome {
         PlanOutcome::NoPlan(n) => {

@@ -14,6 +14,7 @@ mod equilibrium;
 mod force_rate;
 mod format;
 mod full;
+mod ik_memo;
 mod joint_margin;
 mod load;
 mod motion_limits;

@@ -7,6 +7,7 @@
 use nalgebra::{DVector, Point3};
 
 use super::contact::PlanContactMode;
+use super::ik_memo::IkMemo;
 use super::joint_margin::check_joint_margins;
 use super::load::LoadedPlan;
 use super::state::PlanState;
@@ -32,6 +33,8 @@ pub struct IkReachability<'a> {
     joint_limit_margin_rad: f64,
     /// The last state reached and its posture, reused by the torque check.
     posture: Option<(String, DVector<f64>)>,
+    /// Every solve's result by its exact inputs (the IK is deterministic).
+    memo: IkMemo,
 }
 
 impl<'a> IkReachability<'a> {
@@ -72,6 +75,7 @@ impl<'a> IkReachability<'a> {
             torque_margin,
             joint_limit_margin_rad,
             posture: None,
+            memo: IkMemo::default(),
         })
     }
 }
@@ -100,15 +104,18 @@ impl IkReachability<'_> {
         targets: &IkTargets,
         seed: Option<&DVector<f64>>,
     ) -> Result<IkResult, String> {
-        solve_from_half_sitting(
-            &mut self.ik,
-            self.robot,
-            &mut self.data,
-            (&self.collision, &self.environment),
-            targets,
-            seed,
-        )
-        .map_err(|e| format!("the IK cannot use this stance: {e}"))
+        let (ik, data) = (&mut self.ik, &mut self.data);
+        let scene = (&self.collision, &self.environment);
+        self.memo
+            .get_or_solve(targets, seed, || {
+                solve_from_half_sitting(ik, self.robot, data, scene, targets, seed)
+            })
+            .map_err(|e| format!("the IK cannot use this stance: {e}"))
+    }
+
+    /// `(hits, misses)` of the memo of IK solves ([`super::ik_memo`]).
+    pub fn memo_counts(&self) -> (usize, usize) {
+        (self.memo.hits, self.memo.misses)
     }
 
     /// The end-of-state posture of `state`: the one [`StanceCheck::check`] found last, or
@@ -135,11 +142,24 @@ impl IkReachability<'_> {
         plan: &LoadedPlan,
         state: &PlanState,
     ) -> Result<DVector<f64>, (Check, String)> {
-        let checks: [(Check, StanceFn); 4] = [
+        self.check_end_posture(plan, state)?;
+        self.path(plan, state).map_err(|e| (Check::Path, e))?;
+        self.end_posture(state)
+            .map_err(|e| (Check::Reachability, e))
+    }
+
+    /// The posture checks of `state`'s end ([`Self::check_state`] without `path`, the costly
+    /// one: the search runs them on every state it generates, and `check_state` on the states
+    /// of a node before it expands it). `Ok`: the end-of-state posture.
+    pub fn check_end_posture(
+        &mut self,
+        plan: &LoadedPlan,
+        state: &PlanState,
+    ) -> Result<DVector<f64>, (Check, String)> {
+        let checks: [(Check, StanceFn); 3] = [
             (Check::Reachability, |r, p, s| r.check(p, s)),
             (Check::JointLimits, |r, p, s| r.joint_limits(p, s)),
             (Check::Torque, |r, p, s| r.torque(p, s)),
-            (Check::Path, |r, p, s| r.path(p, s)),
         ];
         for (check, run) in checks {
             run(self, plan, state).map_err(|e| (check, e))?;

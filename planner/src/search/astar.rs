@@ -10,6 +10,7 @@ use std::time::Instant;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::checks::{Blocked, Checker, StateSpec};
+use super::lazy::LazyKeys;
 use super::moves::{candidates_on, Move, MoveRunner};
 use super::node::{FreeLimb, Node, NodeContact};
 use super::settings::SearchSettings;
@@ -29,6 +30,9 @@ pub struct SearchStats {
     pub moves_blocked: usize,
     /// Chebyshev QPs solved.
     pub stance_checks: usize,
+    /// Nodes generated without the `path` check whose move failed a check when run again with
+    /// every check before their expansion ([`super::lazy`]).
+    pub nodes_rejected: usize,
     pub elapsed_s: f64,
 }
 
@@ -62,6 +66,10 @@ pub struct Search<'c, 'a> {
     pub stats: SearchStats,
     /// Progress lines on stderr every this many expansions (0: silent).
     pub progress_every: usize,
+    /// Generate nodes without the `path` check and verify them when popped ([`super::lazy`]);
+    /// `false`: every check at generation (the eager search, kept to test that both emit the
+    /// same plans).
+    pub lazy: bool,
 }
 
 struct Entry {
@@ -453,26 +461,106 @@ impl<'a> Search<'_, 'a> {
             parent: None,
             moves: 0,
             label: "start".to_owned(),
+            unverified: None,
         };
         self.settle(&mut node);
         Ok(node)
     }
 
-    /// Runs the search from `start`.
+    /// `moves + w h` of `node`, scaled to an integer (the open list's order), and `h`.
+    fn priority(&mut self, node: &Node) -> (i64, f64) {
+        let h = self.heuristic(node);
+        let f = node.moves as f64 + self.settings.heuristic_weight * h;
+        ((f * 1e6) as i64, h)
+    }
+
+    /// Runs `m` from `node` (as `id`); `None` when a check blocks it (recorded for reports).
+    fn child(
+        &mut self,
+        nodes: &[Node],
+        id: usize,
+        (m, task): &(Move, u64),
+        label: String,
+        blocked_at: &mut BTreeMap<usize, Vec<(String, Blocked)>>,
+    ) -> Option<Node> {
+        let node = &nodes[id];
+        let step_name = self.scenario.file.goal[node.step].name.clone();
+        match self.runner.run(node, m, &step_name) {
+            Err(b) => {
+                self.stats.moves_blocked += 1;
+                if std::env::var_os("PLANNER_TRACE").is_some() {
+                    crate::errln!("  [{id} step {}] {label}: {b}", node.step);
+                }
+                blocked_at.entry(id).or_default().push((label, b));
+                None
+            }
+            Ok(r) => {
+                self.stats.stance_checks += r.stance_checks;
+                let mut child = r.node;
+                child.parent = Some(id);
+                child.moves = node.moves + 1;
+                child.label = label;
+                child.done |= task;
+                self.settle(&mut child);
+                Some(child)
+            }
+        }
+    }
+
+    /// Verifies the unverified node `id` ([`super::lazy`]): its move run again from its parent
+    /// with every check, `path` included. Passed, the node becomes that run's (the same stance,
+    /// its states possibly with another swing shape); `false`: blocked.
+    fn verify(
+        &mut self,
+        nodes: &mut [Node],
+        id: usize,
+        blocked_at: &mut BTreeMap<usize, Vec<(String, Blocked)>>,
+    ) -> bool {
+        let (Some(parent), Some(m)) = (nodes[id].parent, nodes[id].unverified.clone()) else {
+            return true;
+        };
+        let label = nodes[id].label.clone();
+        self.runner.checker.defer_paths = false;
+        let child = self.child(nodes, parent, &m, label, blocked_at);
+        self.runner.checker.defer_paths = self.lazy;
+        match child {
+            Some(child) => {
+                nodes[id] = child;
+                true
+            }
+            None => {
+                self.stats.nodes_rejected += 1;
+                false
+            }
+        }
+    }
+
+    /// Runs the search from `start`: best first, every node verified before it is expanded
+    /// (the goal node too), nodes generated without the `path` check ([`super::lazy`]).
     pub fn run(&mut self, start: Node) -> SearchResult {
+        self.runner.checker.defer_paths = self.lazy;
+        let result = self.best_first(start);
+        self.runner.checker.defer_paths = false;
+        result
+    }
+
+    fn best_first(&mut self, start: Node) -> SearchResult {
         let clock = Instant::now();
         let goal_len = self.scenario.file.goal.len();
         let mut nodes: Vec<Node> = Vec::new();
         let mut open = BinaryHeap::new();
-        let mut seen: BTreeSet<String> = BTreeSet::new();
+        let mut keys = LazyKeys::default();
         let mut blocked_at: BTreeMap<usize, Vec<(String, Blocked)>> = BTreeMap::new();
-        let mut seq = 0;
-        let h0 = self.heuristic(&start);
-        seen.insert(start.key());
+        // Each node's place in the open list: its priority then and its sequence number; an
+        // entry with another priority is stale (the node was re-queued when verified).
+        let mut queued: Vec<(i64, usize)> = Vec::new();
+        let (f0, h0) = self.priority(&start);
+        keys.hold(&start.key());
         nodes.push(start);
+        queued.push((f0, 0));
         open.push(Entry {
-            f: (h0 * 1e6) as i64,
-            seq,
+            f: f0,
+            seq: 0,
             node: 0,
         });
         let mut deepest = 0usize;
@@ -480,10 +568,41 @@ impl<'a> Search<'_, 'a> {
         let mut deepest_key = depth(&nodes[0], h0);
         let reason;
         loop {
-            let Some(Entry { node: id, .. }) = open.pop() else {
+            let Some(Entry { node: id, f, .. }) = open.pop() else {
                 reason = "every reachable stance was explored".to_owned();
                 break;
             };
+            if queued[id].0 != f {
+                continue;
+            }
+            if nodes[id].unverified.is_some() {
+                // Verify the key's unverified nodes, oldest first, until one passes.
+                let key = nodes[id].key();
+                while let Some(v) = keys.next_to_verify(&key) {
+                    let passed = self.verify(&mut nodes, v, &mut blocked_at);
+                    keys.settle(&key, v, passed);
+                    if passed {
+                        let (fv, h) = self.priority(&nodes[v]);
+                        let d = depth(&nodes[v], h);
+                        if d > deepest_key {
+                            deepest_key = d;
+                            deepest = v;
+                        }
+                        if fv != queued[v].0 {
+                            queued[v].0 = fv;
+                            open.push(Entry {
+                                f: fv,
+                                seq: queued[v].1,
+                                node: v,
+                            });
+                        }
+                    }
+                }
+                if nodes[id].unverified.is_some() || queued[id].0 != f {
+                    // Blocked, a duplicate of the node that passed, or re-queued.
+                    continue;
+                }
+            }
             if nodes[id].step >= goal_len {
                 self.stats.elapsed_s = clock.elapsed().as_secs_f64();
                 let mut chain = Vec::new();
@@ -508,8 +627,7 @@ impl<'a> Search<'_, 'a> {
                 break;
             }
             self.stats.nodes_expanded += 1;
-            let node = nodes[id].clone();
-            let step_name = self.scenario.file.goal[node.step].name.clone();
+            let node = &nodes[id];
             if self.progress_every > 0
                 && self
                     .stats
@@ -525,57 +643,42 @@ impl<'a> Search<'_, 'a> {
                     clock.elapsed().as_secs_f64(),
                     node.step + 1,
                     goal_len,
-                    step_name
+                    self.scenario.file.goal[node.step].name
                 );
             }
-            for (m, task) in self.moves(&node) {
-                let label = m.label(&self.scenario.surfaces);
+            let node = node.clone();
+            for m in self.moves(&node) {
+                let label = m.0.label(&self.scenario.surfaces);
                 self.stats.moves_tried += 1;
-                match self.runner.run(&node, &m, &step_name) {
-                    Err(b) => {
-                        self.stats.moves_blocked += 1;
-                        if std::env::var_os("PLANNER_TRACE").is_some() {
-                            crate::errln!("  [{id} step {}] {label}: {b}", node.step);
-                        }
-                        blocked_at.entry(id).or_default().push((label, b));
-                    }
-                    Ok(r) => {
-                        self.stats.stance_checks += r.stance_checks;
-                        let mut child = r.node;
-                        child.parent = Some(id);
-                        child.moves = node.moves + 1;
-                        child.label = label;
-                        child.done |= task;
-                        self.settle(&mut child);
-                        let key = child.key();
-                        if !seen.insert(key) {
-                            continue;
-                        }
-                        let h = self.heuristic(&child);
-                        let d = depth(&child, h);
-                        nodes.push(child);
-                        let cid = nodes.len() - 1;
-                        if std::env::var_os("PLANNER_TRACE").is_some() {
-                            crate::errln!(
-                                "  [{id} → {cid}, step {}] {}: g = {}, h = {h:.3}",
-                                nodes[cid].step,
-                                nodes[cid].label,
-                                nodes[cid].moves
-                            );
-                        }
-                        if d > deepest_key {
-                            deepest_key = d;
-                            deepest = cid;
-                        }
-                        seq += 1;
-                        open.push(Entry {
-                            f: ((nodes[cid].moves as f64 + self.settings.heuristic_weight * h)
-                                * 1e6) as i64,
-                            seq,
-                            node: cid,
-                        });
-                    }
+                let Some(mut child) = self.child(&nodes, id, &m, label, &mut blocked_at) else {
+                    continue;
+                };
+                let cid = nodes.len();
+                let key = child.key();
+                if !keys.admit(&key, cid) {
+                    continue;
                 }
+                if self.lazy {
+                    child.unverified = Some(m);
+                } else {
+                    keys.hold(&key);
+                }
+                let (fc, h) = self.priority(&child);
+                nodes.push(child);
+                if std::env::var_os("PLANNER_TRACE").is_some() {
+                    crate::errln!(
+                        "  [{id} → {cid}, step {}] {}: g = {}, h = {h:.3}",
+                        nodes[cid].step,
+                        nodes[cid].label,
+                        nodes[cid].moves
+                    );
+                }
+                queued.push((fc, cid));
+                open.push(Entry {
+                    f: fc,
+                    seq: cid,
+                    node: cid,
+                });
             }
         }
         self.stats.elapsed_s = clock.elapsed().as_secs_f64();

@@ -107,6 +107,10 @@ pub struct Checker<'a> {
     data: RobotData,
     /// Balance problems solved so far.
     pub stance_checks: usize,
+    /// Leave out validate's `path` check (the IK along swings and slides): the search sets it
+    /// while it generates nodes and clears it to verify a node before expanding it
+    /// ([`super::lazy`]).
+    pub defer_paths: bool,
 }
 
 impl<'a> Checker<'a> {
@@ -151,6 +155,7 @@ impl<'a> Checker<'a> {
             plan,
             data: RobotData::new(&robot.model),
             stance_checks: 0,
+            defer_paths: false,
         })
     }
 
@@ -474,11 +479,15 @@ impl<'a> Checker<'a> {
         // `planner validate`'s posture checks, on the state as it is stored (rounded poses and
         // CoM, no free-limb targets, the same IK and seed), through the function validate runs:
         // a state the search emits is one validation accepts, not one a different IK run
-        // happened to reach.
+        // happened to reach. While the search generates nodes (`defer_paths`) all but `path`;
+        // it runs the move again with every check before it expands or emits the node.
         self.stance_checks += 1;
-        self.posture
-            .check_state(&self.plan, &state)
-            .map_err(|(check, e)| blocked(check.as_str(), format!("{}: {e}", state.name)))?;
+        let posture = if self.defer_paths {
+            self.posture.check_end_posture(&self.plan, &state)
+        } else {
+            self.posture.check_state(&self.plan, &state)
+        };
+        posture.map_err(|(check, e)| blocked(check.as_str(), format!("{}: {e}", state.name)))?;
         let com_world_m = state.com_target_world_m;
         if com_world_m != <[f64; 3]>::from(com.coords) {
             // The stored (rounded) CoM is what validate checks: re-check the end there.

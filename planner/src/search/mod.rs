@@ -7,9 +7,12 @@
 mod astar;
 mod checks;
 mod goal;
+mod lazy;
 mod moves;
 mod node;
 mod settings;
+#[cfg(test)]
+mod tests;
 
 use std::collections::BTreeMap;
 use std::path::{Component, Path, PathBuf};
@@ -59,6 +62,26 @@ pub fn plan_scenario(
     robot: &LoadedRobot,
     settings: &SearchSettings,
     progress_every: usize,
+) -> Result<(PlanOutcome, SearchStats), crate::Error> {
+    plan_scenario_with(
+        scenario,
+        scenario_path,
+        robot,
+        settings,
+        progress_every,
+        true,
+    )
+}
+
+/// [`plan_scenario`], its path checks `lazy` (before a node's expansion) or not (at its
+/// generation, every check at once).
+fn plan_scenario_with(
+    scenario: &Scenario,
+    scenario_path: &Path,
+    robot: &LoadedRobot,
+    settings: &SearchSettings,
+    progress_every: usize,
+    lazy: bool,
 ) -> Result<(PlanOutcome, SearchStats), crate::Error> {
     let invalid = |source: InvalidValue| crate::Error::Invalid {
         file: scenario_path.to_owned(),
@@ -197,6 +220,7 @@ pub fn plan_scenario(
         runner,
         stats: SearchStats::default(),
         progress_every,
+        lazy,
     };
     let start = match search.start(start_contacts) {
         Ok(n) => n,

@@ -133,6 +133,9 @@ pub struct Node {
     pub moves: usize,
     /// What the move was, for progress and reports.
     pub label: String,
+    /// The move from the parent and the task bits it achieves, while the node is unverified
+    /// (generated without the `path` check, [`super::lazy`]); `None` once verified.
+    pub unverified: Option<(super::moves::Move, u64)>,
 }
 
 impl Node {
