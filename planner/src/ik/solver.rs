@@ -161,20 +161,24 @@ impl WholeBodyIk {
         let mut iterations = 0;
         let mut failure = None;
         let mut warm: Vec<usize> = Vec::new();
+        // The closest self and environment pairs of the final `q`, when the loop found them.
+        let mut closest: Option<(Option<Proximity>, Option<Proximity>)> = None;
+        let apart = |p: &Option<Proximity>| p.is_none_or(|p| p.separation.distance_m >= 0.0);
         for _ in 0..s.max_iterations {
             forward_kinematics(model, &mut self.data, &q);
             let com_error = self.errors(model, targets, &resolved);
             // Targets met is not enough while the posture collides: the distance rows of the
             // next iterations push the shapes apart (a free leg next to the stance leg).
-            if self.within_tolerance(com_error)
-                && collision
-                    .closest_self(&self.data)
-                    .is_none_or(|p| p.separation.distance_m >= 0.0)
-                && collision
-                    .closest_environment(&self.data, environment, on_contact_body)
-                    .is_none_or(|p| p.separation.distance_m >= 0.0)
-            {
-                break;
+            if self.within_tolerance(com_error) {
+                let min_self = collision.closest_self(&self.data);
+                if apart(&min_self) {
+                    let min_environment =
+                        collision.closest_environment(&self.data, environment, on_contact_body);
+                    if apart(&min_environment) {
+                        closest = Some((min_self, min_environment));
+                        break;
+                    }
+                }
             }
             let joint_rows = self.build(
                 model,
@@ -229,12 +233,14 @@ impl WholeBodyIk {
                 },
             )
             .collect();
-        let min_self = collision
-            .closest_self(&self.data)
-            .map(|p| collision.describe(&p, environment));
-        let min_environment = collision
-            .closest_environment(&self.data, environment, on_contact_body)
-            .map(|p| collision.describe(&p, environment));
+        let (min_self, min_environment) = closest.unwrap_or_else(|| {
+            (
+                collision.closest_self(&self.data),
+                collision.closest_environment(&self.data, environment, on_contact_body),
+            )
+        });
+        let min_self = min_self.map(|p| collision.describe(&p, environment));
+        let min_environment = min_environment.map(|p| collision.describe(&p, environment));
         let contact_touch = collision
             .closest_environment(&self.data, environment, |i| !on_contact_body(i))
             .map(|p| collision.describe(&p, environment));

@@ -157,6 +157,13 @@ impl RobotCollision {
         data.pose_world_body[s.body] * s.pose_body_shape
     }
 
+    /// [`Self::pose_world_shape`] of every shape, computed once for the pair loops.
+    fn poses_world_shape(&self, data: &RobotData) -> Vec<Isometry3<f64>> {
+        (0..self.shapes.len())
+            .map(|i| self.pose_world_shape(data, i))
+            .collect()
+    }
+
     /// Lower bound of the distance of two shapes from their bounding spheres.
     fn sphere_gap(
         a: &CollisionGeometry,
@@ -194,11 +201,9 @@ impl RobotCollision {
         within_m: f64,
         mut f: impl FnMut(Proximity),
     ) {
+        let poses = self.poses_world_shape(data);
         for &(i, j) in &self.self_pairs {
-            let (pa, pb) = (
-                self.pose_world_shape(data, i),
-                self.pose_world_shape(data, j),
-            );
+            let (pa, pb) = (poses[i], poses[j]);
             let (a, b) = (&self.shapes[i].geometry, &self.shapes[j].geometry);
             if Self::sphere_gap(a, &pa, b, &pb) > within_m {
                 continue;
@@ -252,11 +257,9 @@ impl RobotCollision {
     /// The closest checked self pair (`None` for a robot with fewer than two shapes).
     pub fn closest_self(&self, data: &RobotData) -> Option<Proximity> {
         let mut best: Option<Proximity> = None;
+        let poses = self.poses_world_shape(data);
         for &(i, j) in &self.self_pairs {
-            let (pa, pb) = (
-                self.pose_world_shape(data, i),
-                self.pose_world_shape(data, j),
-            );
+            let (pa, pb) = (poses[i], poses[j]);
             let (a, b) = (&self.shapes[i].geometry, &self.shapes[j].geometry);
             let bound = best.map_or(f64::INFINITY, |p| p.separation.distance_m);
             if let Some(s) = Self::separation_below(a, &pa, b, &pb, bound) {
