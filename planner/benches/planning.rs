@@ -44,13 +44,14 @@ fn planning(c: &mut Criterion) {
         // One run for the counters: stance checks per second of search.
         match plan_scenario(&scenario, Path::new(&path), &robot, &settings, 0) {
             Ok((outcome, stats)) => eprintln!(
-                "{name}: {} ({} stances expanded, {} moves, {} balance checks in {:.3} s: {:.0} checks/s including the IK)",
+                "{name}: {} ({} stances expanded, {} moves, {} nodes rejected by their path check before expansion, {} balance checks in {:.3} s: {:.0} checks/s including the IK)",
                 match outcome {
                     PlanOutcome::Planned(p) => format!("{} states", p.states.len()),
                     PlanOutcome::NoPlan(_) => "no plan".to_owned(),
                 },
                 stats.nodes_expanded,
                 stats.moves_tried,
+                stats.nodes_rejected,
                 stats.stance_checks,
                 stats.elapsed_s,
                 stats.stance_checks as f64 / stats.elapsed_s
