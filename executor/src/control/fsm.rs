@@ -45,6 +45,9 @@ pub struct PlanRunner {
     /// Since when (s) the measured CoM has been inside the current state's `com_in_region`
     /// box without a break.
     com_inside_since_s: Option<f64>,
+    /// Per contact of the current state: an added contact that has landed (touched near its
+    /// planned pose before its swing ended, [`PlanRunner::note_landing`]).
+    landed: Vec<bool>,
 }
 
 impl PlanRunner {
@@ -88,6 +91,15 @@ impl PlanRunner {
             state_start_s: start_time_s,
             status,
             com_inside_since_s: None,
+            landed: vec![false; states.iter().map(|s| s.contacts.len()).max().unwrap_or(0)],
+        }
+    }
+
+    /// Contact `k` of the current state, an added one, has landed: it approaches its surface
+    /// from now on, whatever is left of its swing, until the state ends.
+    pub fn note_landing(&mut self, k: usize) {
+        if let Some(l) = self.landed.get_mut(k) {
+            *l = true;
         }
     }
 
@@ -131,13 +143,14 @@ impl PlanRunner {
     }
 
     /// What contact `k` of the current state does at `t_state` (time in the state, s): an added
-    /// contact swings along its trajectory, then approaches its surface; a sliding contact
-    /// slides; a fixed one is regulated when the plan gives it a normal force, else held.
+    /// contact swings along its trajectory, then (or once it has landed) approaches its
+    /// surface; a sliding contact slides; a fixed one is regulated when the plan gives it a
+    /// normal force, else held.
     pub fn role(&self, k: usize, t_state: f64) -> ContactRole {
         let c = &self.current().contacts[k];
         if self.is_added(k) {
             return match self.trajectory(&c.name) {
-                Some(tr) if tr.sample_at(t_state).active => ContactRole::Swing,
+                Some(tr) if tr.sample_at(t_state).active && !self.landed[k] => ContactRole::Swing,
                 _ => ContactRole::Approach,
             };
         }
@@ -182,8 +195,16 @@ impl PlanRunner {
                     tolerance_n,
                     timeout_s,
                 } => {
-                    let reached = normal_force_n(contact)
-                        .is_some_and(|f| (f - target_n).abs() <= *tolerance_n);
+                    // A contact still swinging has not landed, whatever it measures (an
+                    // impact's transient passes through the band).
+                    let swinging = state
+                        .contacts
+                        .iter()
+                        .position(|c| &c.name == contact)
+                        .is_some_and(|k| self.role(k, t) == ContactRole::Swing);
+                    let reached = !swinging
+                        && normal_force_n(contact)
+                            .is_some_and(|f| (f - target_n).abs() <= *tolerance_n);
                     if !reached && t > *timeout_s {
                         let measured = normal_force_n(contact)
                             .map_or("no measurement".to_owned(), |f| format!("{f:.2} N"));
@@ -241,6 +262,7 @@ impl PlanRunner {
         }
         if done {
             self.com_inside_since_s = None;
+            self.landed.iter_mut().for_each(|l| *l = false);
             if self.current + 1 < self.states.len() {
                 self.current += 1;
                 self.state_start_s = time_s;
@@ -303,6 +325,40 @@ mod tests {
         assert_eq!(fsm.current().name, "press_right_hand");
         fsm.update(6.0, |_| Some(15.0), None);
         assert_eq!(fsm.current().name, "right_hand_to_sliding");
+    }
+
+    /// A landing: the hand's completion force measured mid-swing (an impact's transient) does
+    /// not complete the state; once the hand has landed it approaches, and the same force
+    /// completes it.
+    #[test]
+    fn a_swinging_contact_completes_only_once_it_has_landed() {
+        let plan = example().plan;
+        let mut fsm = PlanRunner::new(&plan.states, 0.0);
+        fsm.update(1.0, |_| None, None);
+        assert_eq!(fsm.current().name, "right_hand_to_board");
+        let k = fsm
+            .current()
+            .contacts
+            .iter()
+            .position(|c| c.name == "RightHandPad")
+            .unwrap();
+        let target_n = fsm
+            .current()
+            .completion
+            .iter()
+            .find_map(|c| match c {
+                Completion::NormalForceReached { target_n, .. } => Some(*target_n),
+                _ => None,
+            })
+            .unwrap();
+        let mid_s = 0.5 * fsm.trajectory("RightHandPad").unwrap().end_time_s();
+        assert_eq!(fsm.role(k, mid_s), ContactRole::Swing);
+        fsm.update(1.0 + mid_s, |_| Some(target_n), None);
+        assert_eq!(fsm.current().name, "right_hand_to_board", "still swinging");
+        fsm.note_landing(k);
+        assert_eq!(fsm.role(k, mid_s), ContactRole::Approach);
+        fsm.update(1.0 + mid_s + 0.005, |_| Some(target_n), None);
+        assert_eq!(fsm.current().name, "press_right_hand");
     }
 
     /// The example's first state (`stand`, 1 s) asked also to hold its CoM in a 4 cm box for

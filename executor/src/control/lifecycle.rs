@@ -41,8 +41,11 @@ pub struct StateLifecycle {
     /// The CoM reference's distance from the remaining contacts' Chebyshev CoM at the start of
     /// that wait, m.
     release_shift_m: Option<f64>,
-    /// How far the departing contacts' unload has got (0 → 1): the smaller of the CoM
-    /// reference's progress and the time over `release_unload_duration_s`.
+    /// The measured CoM at the start of that wait, world, m.
+    release_com_start_m: Option<Vector3<f64>>,
+    /// How far the departing contacts' unload has got (0 → 1): the smallest of the CoM
+    /// reference's progress, the measured CoM's (with `release_com_lead_m` of lead) and the
+    /// time over `release_unload_duration_s`.
     release_progress: f64,
     /// Per surface slot: the offset between the patch and its trajectory's start at the entry,
     /// faded out over the trajectory.
@@ -61,6 +64,7 @@ impl StateLifecycle {
             entered: None,
             settling_since: None,
             release_shift_m: None,
+            release_com_start_m: None,
             release_progress: 0.0,
             offsets: vec![None; n_surfaces],
             pre_move: None,
@@ -90,6 +94,7 @@ impl StateLifecycle {
         self.entered = Some(state_index);
         self.settling_since = (state.kind == StateKind::RemoveContact).then_some(time_s);
         self.release_shift_m = None;
+        self.release_com_start_m = None;
         self.release_progress = 0.0;
         self.offsets.iter_mut().for_each(|o| *o = None);
         self.ramp_from_n.iter_mut().for_each(|o| *o = None);
@@ -221,8 +226,23 @@ impl StateLifecycle {
         } else {
             1.0
         };
+        // The measured CoM's progress along the shift: a departing contact unloaded ahead of
+        // the CoM is pushed off its surface while it still carries the robot, and the robot
+        // rolls towards it (the platform step-up's floor foot, 383 N, unloaded on the
+        // reference's schedule while the CoM stayed over it: the robot sank onto that side
+        // and the platform foot lifted off).
+        let com_start = *self.release_com_start_m.get_or_insert(*com_measured);
+        let measured_progress = if shift_m > tol {
+            let towards = (chebyshev_com - com_start) / (chebyshev_com - com_start).norm().max(tol);
+            ((com_measured - com_start).dot(&towards) + s.release_com_lead_m) / shift_m
+        } else {
+            1.0
+        };
         let time_progress = (time_s - since) / s.release_unload_duration_s;
-        self.release_progress = com_progress.min(time_progress).clamp(0.0, 1.0);
+        self.release_progress = com_progress
+            .min(measured_progress)
+            .min(time_progress)
+            .clamp(0.0, 1.0);
         let unloaded = self.release_progress >= 1.0 && departing_n <= s.release_max_normal_force_n;
         if remaining_m <= tol && unloaded {
             self.settling_since = None;
@@ -387,6 +407,43 @@ fn blend(
 mod tests {
     use super::*;
     use planner::plan::NormalForceTarget;
+
+    /// The unload follows the measured CoM, `release_com_lead_m` ahead at most: a reference
+    /// that has arrived and a time that has run out do not unload a foot the CoM is still over.
+    #[test]
+    fn the_unload_waits_for_the_measured_com() {
+        let s = ControllerSettings::default();
+        let mut lc = StateLifecycle::new(2);
+        lc.settling_since = Some(0.0);
+        let start = Vector3::new(0.0, -0.09, 0.78);
+        let chebyshev = Vector3::new(0.3, -0.09, 0.78);
+        let shift = 0.3;
+        assert_eq!(
+            lc.settle(&s, 0.0, &start, &chebyshev, &start, 380.0),
+            Settle::Hold
+        );
+        assert_eq!(lc.release_progress(), 0.0);
+        // 8 s on, the reference has arrived; the measured CoM has not moved.
+        assert_eq!(
+            lc.settle(&s, 8.0, &chebyshev, &chebyshev, &start, 380.0),
+            Settle::Hold
+        );
+        let lead = s.release_com_lead_m / shift;
+        assert!(
+            (lc.release_progress() - lead).abs() < 1e-12,
+            "{}",
+            lc.release_progress()
+        );
+        // Half-way (and 1 cm off the line, which does not count).
+        let half = start + Vector3::new(0.15, 0.01, 0.0);
+        lc.settle(&s, 8.1, &chebyshev, &chebyshev, &half, 190.0);
+        assert!((lc.release_progress() - (0.5 + lead)).abs() < 1e-12);
+        // Arrived and unloaded: settled.
+        assert_eq!(
+            lc.settle(&s, 8.2, &chebyshev, &chebyshev, &chebyshev, 0.0),
+            Settle::Settled
+        );
+    }
 
     #[test]
     fn a_ramp_starts_from_the_force_measured_at_the_state_entry() {

@@ -168,6 +168,19 @@ pub struct ControllerSettings {
     /// ... and the wait also lasts until every departing contact's measured normal force is
     /// at most this, N.
     pub release_max_normal_force_n: f64,
+    /// ... and the unload runs at most this far ahead of the measured CoM's progress towards
+    /// the remaining contacts (the CoM task's residual at the end of a shift: 1.8 cm on the
+    /// steep slope's first release, the departing foot then carrying nothing), m.
+    pub release_com_lead_m: f64,
+    /// A swinging contact whose measured normal force passes this within
+    /// `landing_window_m` of its planned pose has landed: it leaves its trajectory and
+    /// approaches under normal-force admittance (a guarded landing). Followed to its end, the
+    /// trajectory pressed a foot that touched a 10 cm platform 2 mm early (the estimate's
+    /// error) 2 mm into it: a 96 N impact with 40 N sideways (49 N, guarded), N.
+    pub landing_touch_force_n: f64,
+    /// How far from its planned pose a swinging contact's touch counts as its landing (nearer
+    /// than the swing's start, which may still be touching), m.
+    pub landing_window_m: f64,
     /// Normal-force admittance of the *held* (fixed, unregulated) contacts, m/s per N: their
     /// patch is pushed along its normal at `K (e_i − ē)` on top of the hold, `e_i` its normal
     /// force error (measured − Chebyshev), `ē` the mean over the held contacts touching, so the normal forces follow the Chebyshev QP's distribution (Kajita's foot force
@@ -245,6 +258,9 @@ impl Default for ControllerSettings {
             com_settle_timeout_s: 5.0,
             release_unload_duration_s: 2.0,
             release_max_normal_force_n: 10.0,
+            release_com_lead_m: 0.03,
+            landing_touch_force_n: 5.0,
+            landing_window_m: 0.03,
             held_force_admittance_mps_per_n: 0.0,
             max_held_admittance_speed_mps: 0.01,
             admittance_force_scale_n: 30.0,
@@ -277,6 +293,7 @@ impl ControllerSettings {
             force_error_margin_n: d.force_error_margin_n * kw,
             force_bound_tolerance_n: d.force_bound_tolerance_n * kw,
             release_max_normal_force_n: d.release_max_normal_force_n * kw,
+            landing_touch_force_n: d.landing_touch_force_n * kw,
             max_fixed_contact_residual_m: d.max_fixed_contact_residual_m * kl,
             ..d
         }
@@ -362,6 +379,9 @@ impl ControllerSettings {
                 self.max_fixed_contact_residual_m,
             ),
             ("max_com_error_m", self.max_com_error_m),
+            ("landing_touch_force_n", self.landing_touch_force_n),
+            ("landing_window_m", self.landing_window_m),
+            ("release_com_lead_m", self.release_com_lead_m),
             (
                 "max_held_admittance_speed_mps",
                 self.max_held_admittance_speed_mps,

@@ -162,7 +162,35 @@ impl Controller {
         if self.lifecycle.pre_moving(time) {
             self.fsm.hold_clock(time);
         }
+        self.detect_landings(time);
         fsm_status
+    }
+
+    /// A swinging contact that touches near its planned pose has landed
+    /// ([`crate::control::fsm::PlanRunner::note_landing`]): its normal force above
+    /// `landing_touch_force_n`, its patch within `landing_window_m` of the plan's pose.
+    fn detect_landings(&mut self, time: f64) {
+        let state_index = self.fsm.current_index();
+        let t_state = self.fsm.time_in_state_s(time);
+        let data = self.estimator.data();
+        for (k, c) in self.plan.plan.states[state_index]
+            .contacts
+            .iter()
+            .enumerate()
+        {
+            if self.fsm.role(k, t_state) != ContactRole::Swing {
+                continue;
+            }
+            let slot = self.slots[state_index][k];
+            let touching = self.measured[slot]
+                .is_some_and(|w| w.force_local_n.z > self.settings.landing_touch_force_n);
+            let pose = data.pose_world_frame[self.surfaces[slot].frame.0];
+            let near = (pose.translation.vector - c.pose_world_surface().translation.vector).norm()
+                <= self.settings.landing_window_m;
+            if touching && near {
+                self.fsm.note_landing(k);
+            }
+        }
     }
 
     /// A state begins: the lifecycle's entry, the tasks' resets, the free limbs' holds.

@@ -12,7 +12,7 @@ use nalgebra::{Isometry3, Vector3};
 
 use planner::robot::{frame_jacobian, FrameId};
 
-use super::{regulated_admittance_gain, rotate_rows_into, Task, TaskContext, TOUCH_FORCE_N};
+use super::{regulated_admittance_gain, rotate_rows_into, Task, TaskContext};
 use crate::control::admittance;
 use crate::control::estimator::PatchWrench;
 use crate::control::wbc::WholeBodyQp;
@@ -89,9 +89,13 @@ impl Task for ReleaseTask {
 }
 
 /// Held like a fixed contact (equality rows, in the patch frame), except along the normal,
-/// which moves at the admittance velocity towards `f0 (1 − progress)`, and about the tangent
-/// axes, which turn at the CoP admittance's (CoP towards the patch centre): the patch cannot
-/// move into the surface, so both integrate into the joint targets and the load shifts.
+/// which moves at the admittance velocity towards `f0 (1 − progress)`: the patch cannot move
+/// into the surface, so that integrates into the joint targets and the load shifts. Its tilt
+/// stays pinned: its CoP is wherever the closed chain puts it. Driven to the patch centre
+/// (CoP admittance, as it was), a foot carrying the robot alone while the other barely touches
+/// holds the CoM over its own centre: the ankle turns the robot about it, away from the other
+/// foot (the platform step-up's floor foot lifted the platform foot off in 0.2 s, and the CoM
+/// never left it).
 fn unload_rows(
     cx: &mut TaskContext<'_>,
     qp: &mut WholeBodyQp,
@@ -115,7 +119,7 @@ fn unload_rows(
     let r_inv = pose.rotation.inverse();
     let e_local = r_inv * (start.translation.vector - pose.translation.vector);
     let e_rot_local = r_inv * (start.rotation * pose.rotation.inverse()).scaled_axis();
-    let mut rhs = [
+    let rhs = [
         g * e_local.x,
         g * e_local.y,
         v_adm,
@@ -123,16 +127,6 @@ fn unload_rows(
         g * e_rot_local.y,
         g * e_rot_local.z,
     ];
-    if let Some(w) = c.measured.filter(|w| w.force_local_n.z > TOUCH_FORCE_N) {
-        let omega = admittance::cop_angular_velocity_radps(
-            s.torque_admittance_radps_per_nm,
-            &Vector3::zeros(),
-            &w.torque_local_nm,
-            s.max_admittance_angular_speed_radps,
-        );
-        rhs[3] = omega[0];
-        rhs[4] = omega[1];
-    }
     rotate_rows_into(&cx.scratch.frame, &r_inv, &mut cx.scratch.local);
     qp.add_equality_rows(&cx.scratch.local, &rhs);
 }
