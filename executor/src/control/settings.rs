@@ -69,6 +69,13 @@ pub struct ControllerSettings {
     pub max_admittance_angular_speed_radps: f64,
     /// CoM task gain `K_c` of `ċ* = K_c (c_Chebyshev − c)`, 1/s.
     pub com_gain_per_s: f64,
+    /// The CoM task's damping of the measured CoM velocity (low-passed over
+    /// `com_velocity_time_constant_s`) against the reference's: `ċ* −= D (ċ − ċ_ref)`. Off (0)
+    /// by default: at 1 it steadies JVRC-1's single support but halves the loop's gain, and
+    /// HRP-4's foot slides then lose their regulated force (docs/limitations.md).
+    pub com_velocity_damping: f64,
+    /// The low-pass of that measured CoM velocity (a finite difference of the estimate), s.
+    pub com_velocity_time_constant_s: f64,
     /// Position and orientation feedback gain of trajectory and hold tasks, 1/s.
     pub trajectory_gain_per_s: f64,
     /// Largest feedback velocity of a trajectory or hold task (the feed-forward comes on top),
@@ -220,6 +227,8 @@ impl Default for ControllerSettings {
             max_admittance_speed_mps: 0.05,
             max_admittance_angular_speed_radps: 0.3,
             com_gain_per_s: 2.0,
+            com_velocity_damping: 0.0,
+            com_velocity_time_constant_s: 0.02,
             trajectory_gain_per_s: 10.0,
             max_tracking_speed_mps: 0.2,
             max_tracking_angular_speed_radps: 1.0,
@@ -344,6 +353,10 @@ impl ControllerSettings {
                 self.max_admittance_angular_speed_radps,
             ),
             ("com_gain_per_s", self.com_gain_per_s),
+            (
+                "com_velocity_time_constant_s",
+                self.com_velocity_time_constant_s,
+            ),
             ("trajectory_gain_per_s", self.trajectory_gain_per_s),
             ("max_tracking_speed_mps", self.max_tracking_speed_mps),
             (
@@ -400,6 +413,7 @@ impl ControllerSettings {
         }
         let non_negative = [
             ("torso_tilt_weight", self.torso_tilt_weight),
+            ("com_velocity_damping", self.com_velocity_damping),
             ("position_limit_margin_rad", self.position_limit_margin_rad),
             (
                 "friction_min_normal_force_n",

@@ -1,4 +1,5 @@
-//! The CoM task: `ċ* = ċ_ref + K_c (c* − c)` (Samadi 2021, §IV-A's CoM task), with `c_ref` the
+//! The CoM task: `ċ* = ċ_ref + K_c (c* − c) − D (ċ − ċ_ref)` (Samadi 2021, §IV-A's CoM task; the
+//! damping `D` off by default), with `c_ref` the
 //! Chebyshev CoM approached at a bounded speed and `c*` that reference moved by the
 //! force-to-CoM loop ([`crate::control::com_force`]).
 
@@ -21,6 +22,9 @@ pub struct ComTask {
     feedforward_mps: Vector3<f64>,
     /// What the task tracks this cycle: the reference plus the force-to-CoM offset, m.
     target_world_m: Vector3<f64>,
+    /// The measured CoM of the last cycle, world, m, and its velocity low-passed, m/s.
+    last_com_world_m: Option<Vector3<f64>>,
+    com_velocity_mps: Vector3<f64>,
 }
 
 impl ComTask {
@@ -77,7 +81,19 @@ impl Task for ComTask {
         let a = s.control_period_s / (s.com_feedforward_time_constant_s + s.control_period_s);
         let feedforward = self.feedforward_mps * (1.0 - a) + self.reference_velocity_mps * a;
         self.feedforward_mps = feedforward;
-        let v = feedforward + (self.target_world_m - com) * s.com_gain_per_s;
+        // Optional damping of the measured CoM velocity's deviation from the reference's
+        // (`com_velocity_damping`, 0 by default): on a robot that tracks its targets it lowers
+        // the loop's gain to K_c / (1 + D); on compliant ankles it damps the sway the position
+        // loop cannot see (JVRC-1 on one foot swayed ±4 cm at about 1 Hz until it fell, ±5 mm
+        // at D = 1; HRP-4's foot slides then lost their force: docs/limitations.md).
+        let a_v = s.control_period_s / (s.com_velocity_time_constant_s + s.control_period_s);
+        if let Some(last) = self.last_com_world_m {
+            let raw = (com - last) / s.control_period_s;
+            self.com_velocity_mps = self.com_velocity_mps * (1.0 - a_v) + raw * a_v;
+        }
+        self.last_com_world_m = Some(com);
+        let damping = (self.com_velocity_mps - feedforward) * s.com_velocity_damping;
+        let v = feedforward + (self.target_world_m - com) * s.com_gain_per_s - damping;
         qp.add_task_rows(&cx.scratch.com, &[v.x, v.y, v.z], &[s.com_weight; 3]);
     }
 }
