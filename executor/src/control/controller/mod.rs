@@ -33,7 +33,7 @@ use super::tasks::contact::ContactTasks;
 use super::tasks::free_limb::FreeLimbTask;
 use super::tasks::joint_limits::{JointLimits, JointSlot};
 use super::tasks::orientation::{OrientationTask, OrientedBody};
-use super::tasks::posture::{planned_postures, support_chains, PostureTask};
+use super::tasks::posture::PostureTask;
 use super::tasks::release::ReleaseTask;
 use super::tasks::{Jacobians, Task, TaskContext};
 use super::wbc::WholeBodyQp;
@@ -162,8 +162,6 @@ impl Controller {
         let tasks = Tasks {
             posture: PostureTask::new(
                 description.half_sitting(model),
-                planned_postures(model, description, &plan),
-                support_chains(model, &plan),
                 joints.iter().map(|j| (j.q, j.v)).collect(),
             ),
             com: ComTask::default(),
@@ -304,10 +302,6 @@ impl Controller {
     fn whole_body_step(&mut self, time: f64, t_state: f64, running: bool) -> QpStatus {
         self.contact_commands(time, t_state);
         self.release_commands(t_state);
-        let duration_s = self.fsm.current().duration_s;
-        self.tasks
-            .posture
-            .follow(self.fsm.current_index(), t_state / duration_s.max(1e-9));
         self.wbc.begin(self.settings.velocity_regularization);
         let base_pose_world = self.estimator.base().pose_world_base;
         let (q, data) = self.estimator.kinematics_mut();
