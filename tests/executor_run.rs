@@ -187,8 +187,15 @@ fn the_corridor_plan_completes_by_sliding_both_feet_between_the_braced_hands() {
         let rms = t["rms_error_m"].as_f64().expect("rms");
         assert!(rms <= 0.01, "{t}\n{out}");
     }
+    // Every slipping run of each foot's estimator (a foot's slide can split into two runs where
+    // its measured slip dips below 5 mm/s) ends within 10 % of the floor's μ.
     let friction = v["friction"].as_array().expect("friction");
-    assert_eq!(friction.len(), 2, "{friction:?}");
+    for foot in ["RightFoot", "LeftFoot"] {
+        assert!(
+            friction.iter().any(|f| f["contact"] == foot),
+            "{foot}: {friction:?}"
+        );
+    }
     for f in friction {
         let e = f["relative_error"].as_f64().expect("error");
         assert!(e.abs() <= 0.10, "{f}");
