@@ -296,6 +296,15 @@ mod tests {
             .expect("the example plan loads")
     }
 
+    /// Index of the contact `name` in the runner's current state.
+    fn contact_index(fsm: &PlanRunner, name: &str) -> usize {
+        fsm.current()
+            .contacts
+            .iter()
+            .position(|c| c.name == name)
+            .unwrap()
+    }
+
     #[test]
     fn states_run_in_order_on_time_and_force() {
         let plan = example().plan;
@@ -308,12 +317,7 @@ mod tests {
         fsm.update(1.0, |_| None, None);
         assert_eq!(fsm.current().name, "right_hand_to_board");
         // The hand is added by this state.
-        let k = fsm
-            .current()
-            .contacts
-            .iter()
-            .position(|c| c.name == "RightHandPad")
-            .unwrap();
+        let k = contact_index(&fsm, "RightHandPad");
         assert!(fsm.is_added(k) && !fsm.is_added(0));
         // Normal force not reached: running, then reached at 3 s into the state.
         fsm.update(2.0, |c| (c == "RightHandPad").then_some(2.0), None);
@@ -336,12 +340,7 @@ mod tests {
         let mut fsm = PlanRunner::new(&plan.states, 0.0);
         fsm.update(1.0, |_| None, None);
         assert_eq!(fsm.current().name, "right_hand_to_board");
-        let k = fsm
-            .current()
-            .contacts
-            .iter()
-            .position(|c| c.name == "RightHandPad")
-            .unwrap();
+        let k = contact_index(&fsm, "RightHandPad");
         let target_n = fsm
             .current()
             .completion
